@@ -1,0 +1,26 @@
+# The two commands of the quick start: `make run` (the main job) and `make test` (the suite).
+# Both create .venv and install the project into it on first use.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/mbot-lab tui
+
+test: $(STAMP)
+	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/mbot-lab bench slam --json
+
+clean:
+	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

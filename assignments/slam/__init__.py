@@ -1,0 +1,1 @@
+"""Student stubs for mbot_lab.slam."""

@@ -1,0 +1,1 @@
+"""Grading BotLab submissions stage by stage against the report metrics."""

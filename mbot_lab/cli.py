@@ -1,0 +1,66 @@
+"""The `mbot-lab` command. Each subcommand is a module of `mbot_lab.commands` that defines
+``NAME``, ``HELP``, ``configure(parser)`` and ``run(args) -> int``; they are found by name, so
+adding a command is adding a module.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+import warnings
+
+from mbot_lab import __version__
+from mbot_lab.errors import MbotLabError
+
+
+def discover(package) -> list:
+    """The command modules of a package (modules whose names do not start with '_'), by NAME."""
+    modules = [importlib.import_module(f"{package.__name__}.{info.name}")
+               for info in pkgutil.iter_modules(package.__path__) if not info.name.startswith("_")]
+    return sorted((m for m in modules if hasattr(m, "NAME")), key=lambda m: m.NAME)
+
+
+def add_subcommands(parser: argparse.ArgumentParser, package, dest: str) -> None:
+    sub = parser.add_subparsers(dest=dest, metavar="COMMAND", required=True)
+    for module in discover(package):
+        child = sub.add_parser(module.NAME, help=module.HELP, description=module.__doc__,
+                               formatter_class=argparse.RawDescriptionHelpFormatter)
+        module.configure(child)
+        if hasattr(module, "run"):
+            child.set_defaults(_run=module.run)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from mbot_lab import commands
+
+    parser = argparse.ArgumentParser(
+        prog="mbot-lab", description="The ROB 550 BotLab pipeline for the MBot: simulate, drive, "
+        "replay, grade.")
+    parser.add_argument("--version", action="version", version=f"mbot-lab {__version__}")
+    add_subcommands(parser, commands, "command")
+    return parser
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"mbot-lab: warning: {message}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    warnings.showwarning = _one_line_warning
+    try:
+        return int(args._run(args) or 0)
+    except MbotLabError as exc:
+        print(f"mbot-lab: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The subcommands of `mbot-lab`, one module each (see mbot_lab.cli)."""

@@ -1,0 +1,218 @@
+"""The component registry: each BotLab component resolves to the reference or the student's version.
+
+A component is named after its module below `mbot_lab/` (``slam.action_model`` is
+`mbot_lab/slam/action_model.py`); its student stub has the same path below `assignments/`. The set
+of components is the set of stubs: adding `assignments/planning/astar.py` registers
+``planning.astar``.
+
+Student code is wrapped so that an unfilled stub (``NotImplementedError``) becomes one sentence
+naming the component, the file and the function to write, and any other exception names the
+component and the function that raised, instead of a traceback.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import pkgutil
+import sys
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Iterable
+
+import assignments
+from mbot_lab.errors import ComponentError, ConfigError, StubNotImplemented
+
+ASSIGNMENTS_DIR = Path(assignments.__file__).resolve().parent
+PROJECT_FILE = "mbot-lab.toml"
+
+
+def component_names() -> list[str]:
+    """Every component that has a stub in `assignments/`, sorted (e.g. ``slam.action_model``)."""
+    names = []
+    for info in pkgutil.walk_packages(assignments.__path__, prefix="assignments."):
+        if not info.ispkg:
+            names.append(info.name.removeprefix("assignments."))
+    return sorted(names)
+
+
+def describe(name: str) -> str:
+    """The first line of the reference module's docstring."""
+    doc = reference_module(name).__doc__ or ""
+    return doc.strip().splitlines()[0] if doc.strip() else name
+
+
+def reference_module(name: str) -> ModuleType:
+    _check_name(name)
+    return importlib.import_module(f"mbot_lab.{name}")
+
+
+def stub_path(name: str, root: Path | None = None) -> Path:
+    """Where the student's file for a component lives (below `root`, default `assignments/`)."""
+    relative = Path(*name.split(".")).with_suffix(".py")
+    if root is None:
+        return ASSIGNMENTS_DIR / relative
+    root = Path(root)
+    nested = root / "assignments" / relative
+    return nested if nested.exists() or not (root / relative).exists() else root / relative
+
+
+def public_api(module: ModuleType) -> dict[str, Any]:
+    """The names a component offers: its ``__all__``, or its public functions and classes."""
+    names = getattr(module, "__all__", None)
+    if names is None:
+        names = [n for n, obj in vars(module).items()
+                 if not n.startswith("_") and (inspect.isfunction(obj) or inspect.isclass(obj))
+                 and getattr(obj, "__module__", None) == module.__name__]
+    return {n: getattr(module, n) for n in names}
+
+
+@dataclass(frozen=True)
+class Registry:
+    """Which components run the student's code, and where the student's files are.
+
+    Args:
+        student: component names that use the student's version.
+        submission: a directory holding the student's files (`slam/action_model.py` or
+            `assignments/slam/action_model.py`); default: this checkout's `assignments/`.
+    """
+
+    student: frozenset[str] = frozenset()
+    submission: Path | None = None
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @classmethod
+    def from_spec(cls, spec: str | Iterable[str] | None = None, submission: str | Path | None = None,
+                  project_file: str | Path | None = None) -> "Registry":
+        """Build from ``--student NAME[,NAME]|all`` and the ``[components]`` table of mbot-lab.toml.
+
+        The table maps a component to ``"student"`` or ``"reference"``; the command line adds to it.
+        """
+        chosen: set[str] = set()
+        path = Path(project_file) if project_file else Path.cwd() / PROJECT_FILE
+        if path.exists():
+            table, root = _read_project_file(path)
+            chosen |= {n for n, v in table.items() if v == "student"}
+            submission = submission or root
+        if spec:
+            items = spec.split(",") if isinstance(spec, str) else list(spec)
+            for item in (s.strip() for s in items):
+                if item == "all":
+                    chosen |= set(component_names())
+                elif item:
+                    _check_name(item)
+                    chosen.add(item)
+        return cls(frozenset(chosen), Path(submission) if submission else None)
+
+    def is_student(self, name: str) -> bool:
+        return name in self.student
+
+    def load(self, name: str) -> ModuleType:
+        """The module that implements component `name` for this run."""
+        if name not in self._cache:
+            if self.is_student(name):
+                self._cache[name] = _StudentModule(name, _import_student(name, self.submission))
+            else:
+                self._cache[name] = reference_module(name)
+        return self._cache[name]
+
+
+REFERENCE = Registry()
+
+
+def _check_name(name: str) -> None:
+    known = component_names()
+    if name not in known:
+        raise ConfigError(f"unknown component {name!r}; components: {', '.join(known)}")
+
+
+def _read_project_file(path: Path) -> tuple[dict[str, str], str | None]:
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    table = data.get("components", {})
+    for name, value in table.items():
+        _check_name(name)
+        if value not in ("student", "reference"):
+            raise ConfigError(f"{path}: [components] {name} must be \"student\" or \"reference\"")
+    root = data.get("submission")
+    if root is not None:
+        root = str((path.parent / root).resolve())
+    return table, root
+
+
+def _import_student(name: str, submission: Path | None) -> ModuleType:
+    path = stub_path(name, submission)
+    if submission is None:
+        return importlib.import_module(f"assignments.{name}")
+    if not path.exists():
+        raise ComponentError(f"student component {name}: {path} does not exist")
+    tag = hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:8]
+    module_name = f"_submission_{tag}.{name}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        sys.modules[module_name] = module
+        spec.loader.exec_module(module)
+    except Exception as exc:
+        sys.modules.pop(module_name, None)
+        raise ComponentError(f"student component {name}: {path} cannot be imported: "
+                             f"{type(exc).__name__}: {exc}") from None
+    return module
+
+
+class _StudentModule(ModuleType):
+    """A student's module whose public functions and classes report their failures as sentences."""
+
+    def __init__(self, name: str, module: ModuleType):
+        super().__init__(module.__name__, module.__doc__)
+        self.__component__ = name
+        self.__file__ = getattr(module, "__file__", None)
+        self._module = module
+        reference = public_api(reference_module(name))
+        for attr, obj in vars(module).items():
+            if attr in reference and (inspect.isfunction(obj) or inspect.isclass(obj)):
+                obj = _guard(name, self.__file__, obj)
+            setattr(self, attr, obj)
+
+
+def _guard(component: str, path: str | None, obj: Any) -> Any:
+    if inspect.isclass(obj):
+        methods = {attr: _guard_function(component, path, f"{obj.__name__}.{attr}", fn)
+                   for attr, fn in vars(obj).items()
+                   if inspect.isfunction(fn) and (not attr.startswith("_") or attr == "__init__"
+                                                  or attr == "__call__")}
+        return type(obj.__name__, (obj,), {**methods, "__module__": obj.__module__,
+                                           "__doc__": obj.__doc__})
+    return _guard_function(component, path, obj.__name__, obj)
+
+
+def _guard_function(component: str, path: str | None, qualname: str, fn):
+    @functools.wraps(fn)
+    def guarded(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except (StubNotImplemented, ComponentError):
+            raise
+        except NotImplementedError:
+            raise StubNotImplemented(
+                f"{component} is still the stub: write {qualname}() in {_short(path)}") from None
+        except Exception as exc:
+            raise ComponentError(f"student component {component}: {qualname}() in {_short(path)} "
+                                 f"raised {type(exc).__name__}: {exc}") from exc
+    return guarded
+
+
+def _short(path: str | None) -> str:
+    if path is None:
+        return "?"
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)

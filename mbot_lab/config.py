@@ -1,0 +1,146 @@
+"""The robot description: wheels, encoders, limits and lidar, with named presets and TOML files.
+
+A preset names a physical MBot generation; a TOML file may start from a preset and override keys::
+
+    preset = "mbot-classic"
+    wheelbase = 0.158
+
+    [lidar]
+    rate_hz = 8.0
+
+Unknown keys and values of the wrong type are errors that name the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mbot_lab.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    """A 2-D lidar and the angle convention of its source.
+
+    angle_sign: +1 when a beam at sensor angle θ points at robot heading + θ (the simulator and the
+    current RPLidar driver), −1 when it points at heading − θ (the W18 Scanse Sweep logs).
+    """
+
+    model: str = "rplidar-a1"
+    rate_hz: float = 5.5          # [Hz] revolutions per second
+    beams: int = 360              # beams per revolution (~1°)
+    min_range: float = 0.15       # [m]
+    max_range: float = 12.0       # [m]
+    range_noise_std: float = 0.01  # [m]
+    dropout: float = 0.01         # probability that a beam returns nothing
+    angle_sign: int = 1
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """A differential-drive MBot. Lengths in metres, speeds in m/s."""
+
+    name: str = "mbot-classic"
+    wheel_radius_left: float = 0.0837 / 2
+    wheel_radius_right: float = 0.0837 / 2
+    wheelbase: float = 0.1557              # distance between the wheel contact points [m]
+    encoder_cpr: int = 48                  # encoder counts per motor revolution
+    gear_ratio: float = 78.0
+    encoder_polarity_left: int = 1         # +1 or -1: sign of ticks when the wheel drives forward
+    encoder_polarity_right: int = 1
+    max_wheel_speed: float = 0.662         # [m/s] (the report's measured maximum)
+    min_wheel_speed: float = 0.065         # [m/s] slowest steady speed (dead band)
+    robot_radius: float = 0.1              # [m] for collision and planning clearance
+    control_rate_hz: float = 25.0          # the Pico's control loop
+    gyro_units: str = "deg/s"              # units of the IMU gyro on the wire: "deg/s" or "rad/s"
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+
+    @property
+    def ticks_per_wheel_rev(self) -> float:
+        """Encoder ticks per wheel revolution: ER · GR."""
+        return self.encoder_cpr * self.gear_ratio
+
+    def ticks_per_meter(self, side: str = "left") -> float:
+        radius = self.wheel_radius_left if side == "left" else self.wheel_radius_right
+        return self.ticks_per_wheel_rev / (2.0 * math.pi * radius)
+
+    def replace(self, **changes: Any) -> "RobotConfig":
+        return dataclasses.replace(self, **changes)
+
+
+PRESETS: dict[str, RobotConfig] = {
+    # Current MBot Classic firmware (mbot_firmware/include/config/mbot_classic_config.h).
+    "mbot-classic": RobotConfig(),
+    # The seed report's robot: unequal measured wheel radii, 20 CPR encoders.
+    "report": RobotConfig(
+        name="report", wheel_radius_left=0.04185, wheel_radius_right=0.041925, wheelbase=0.163,
+        encoder_cpr=20, gear_ratio=78.0,
+    ),
+    # The BeagleBone MBot of the W18 staff logs (mb_defs.h), Scanse Sweep lidar.
+    "botlab-w18": RobotConfig(
+        name="botlab-w18", wheel_radius_left=0.04, wheel_radius_right=0.04, wheelbase=0.15,
+        encoder_cpr=48, gear_ratio=34.0, max_wheel_speed=0.8, control_rate_hz=20.0,
+        lidar=LidarConfig(model="scanse-sweep", rate_hz=4.9, beams=209, min_range=0.1,
+                          max_range=8.19, angle_sign=-1),
+    ),
+}
+
+DEFAULT_PRESET = "mbot-classic"
+
+
+def preset(name: str) -> RobotConfig:
+    """The named preset; an unknown name is a ConfigError listing the known ones."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ConfigError(f"unknown robot preset {name!r}; known presets: "
+                          f"{', '.join(sorted(PRESETS))}") from None
+
+
+def load_robot_config(path: str | Path | None = None, *, preset_name: str | None = None) -> RobotConfig:
+    """A RobotConfig from a TOML file (keys override its `preset`, default mbot-classic)."""
+    if path is None:
+        return preset(preset_name or DEFAULT_PRESET)
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such robot config file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    return robot_config_from_dict(data, source=str(path), preset_name=preset_name)
+
+
+def robot_config_from_dict(data: dict, *, source: str = "robot config",
+                           preset_name: str | None = None) -> RobotConfig:
+    data = dict(data)
+    base = preset(str(data.pop("preset", preset_name or DEFAULT_PRESET)))
+    lidar_table = data.pop("lidar", {})
+    if not isinstance(lidar_table, dict):
+        raise ConfigError(f"{source}: 'lidar' must be a table")
+    changes = _checked(data, base, source, prefix="")
+    lidar = dataclasses.replace(base.lidar, **_checked(lidar_table, base.lidar, source, "lidar."))
+    return dataclasses.replace(base, lidar=lidar, **changes)
+
+
+def _checked(table: dict, template: Any, source: str, prefix: str) -> dict:
+    """Validate keys and value types of a TOML table against a dataclass instance."""
+    fields = {f.name: f for f in dataclasses.fields(template) if f.name != "lidar"}
+    out = {}
+    for key, value in table.items():
+        if key not in fields:
+            raise ConfigError(f"{source}: unknown key '{prefix}{key}'; known keys: "
+                              f"{', '.join(prefix + k for k in sorted(fields))}")
+        expected = type(getattr(template, key))
+        if expected is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not isinstance(value, expected) or isinstance(value, bool) != (expected is bool):
+            raise ConfigError(f"{source}: '{prefix}{key}' must be a {expected.__name__} "
+                              f"(got {value!r})")
+        out[key] = value
+    return out

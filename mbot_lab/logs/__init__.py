@@ -1,0 +1,1 @@
+"""LCM event logs: reading, writing, decoding by channel, and summaries."""

@@ -1,0 +1,218 @@
+"""The one place that converts between LCM bytes and the stack's messages.
+
+Identical layouts share an LCM fingerprint (pose_xyt_t = odometry_t = pose2D_t), so a payload is
+decoded by its *channel*: each channel lists the LCM types it may carry, and the payload's
+fingerprint picks among them (MBOT_IMU is mbot_imu_t in the course logs and in the F23+ firmware,
+with different fields) and checks it.
+
+Unit conventions on the wire that differ from the stack's SI units are converted here: the
+course's mbot_imu_t carries the gyro in deg/s (``gyro_units``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from mbot_lab import messages as m
+from mbot_lab.geometry import Pose2D
+from mbot_lab.lcmtypes import botlab, mbot_lcm_msgs
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+# Channel -> the LCM types it may carry, the first being the one written.
+CHANNEL_TYPES: dict[str, tuple[type, ...]] = {
+    m.LIDAR: (botlab.lidar_t,),
+    m.MBOT_ENCODERS: (botlab.mbot_encoder_t, mbot_lcm_msgs.mbot_encoders_t),
+    m.MBOT_IMU: (botlab.mbot_imu_t, mbot_lcm_msgs.mbot_imu_t),
+    m.MBOT_MOTOR_COMMAND: (botlab.mbot_motor_command_t,),
+    m.MBOT_TIMESYNC: (botlab.timestamp_t,),
+    m.ODOMETRY: (botlab.odometry_t,),
+    m.SLAM_POSE: (botlab.pose_xyt_t,),
+    m.TRUE_POSE: (botlab.pose_xyt_t,),
+    m.SLAM_MAP: (botlab.occupancy_grid_t,),
+    m.SLAM_PARTICLES: (botlab.particles_t,),
+    m.CONTROLLER_PATH: (botlab.robot_path_t,),
+    "PATH_RECIEVED": (botlab.message_received_t,),  # sic, as in the course logs
+    m.MBOT_ODOMETRY: (mbot_lcm_msgs.pose2D_t,),
+    m.MBOT_VEL: (mbot_lcm_msgs.twist2D_t,),
+    m.MBOT_VEL_CMD: (mbot_lcm_msgs.twist2D_t,),
+    m.MBOT_MOTOR_PWM: (mbot_lcm_msgs.mbot_motor_pwm_t,),
+    m.MBOT_MOTOR_PWM_CMD: (mbot_lcm_msgs.mbot_motor_pwm_t,),
+    m.MBOT_MOTOR_VEL: (mbot_lcm_msgs.mbot_motor_vel_t,),
+    m.MBOT_MOTOR_VEL_CMD: (mbot_lcm_msgs.mbot_motor_vel_t,),
+}
+
+_BY_FINGERPRINT = {t._get_packed_fingerprint(): t
+                   for types in CHANNEL_TYPES.values() for t in types}
+
+
+class FingerprintMismatch(ValueError):
+    """A payload whose fingerprint is none of the types its channel may carry."""
+
+
+def lcm_type_for(channel: str, data: bytes) -> type | None:
+    """The LCM type of a payload on `channel`, or None for a channel of unknown type.
+
+    Raises FingerprintMismatch when the channel is known but the fingerprint matches none of its
+    types.
+    """
+    types = CHANNEL_TYPES.get(channel)
+    if types is None:
+        return None
+    fingerprint = bytes(data[:8])
+    for candidate in types:
+        if candidate._get_packed_fingerprint() == fingerprint:
+            return candidate
+    raise FingerprintMismatch(
+        f"{channel}: fingerprint {fingerprint.hex()} is none of {', '.join(type_name(t) for t in types)}")
+
+
+def type_name(lcm_type: type) -> str:
+    return lcm_type.__name__
+
+
+def decode_lcm(channel: str, data: bytes) -> Any | None:
+    """The generated LCM object for a payload, or None for an unknown channel."""
+    lcm_type = lcm_type_for(channel, data)
+    return None if lcm_type is None else lcm_type.decode(data)
+
+
+def decode(channel: str, data: bytes, *, gyro_units: str = "deg/s") -> Any | None:
+    """The stack's message for a payload on `channel` (None for a channel of unknown type)."""
+    raw = decode_lcm(channel, data)
+    return None if raw is None else from_lcm(raw, gyro_units=gyro_units)
+
+
+def encode(channel: str, message: Any, *, gyro_units: str = "deg/s") -> bytes:
+    """LCM bytes of a stack message for `channel`."""
+    types = CHANNEL_TYPES.get(channel)
+    if types is None:
+        raise KeyError(f"no LCM type is known for channel {channel!r}")
+    return to_lcm(message, types[0], gyro_units=gyro_units).encode()
+
+
+# -- LCM object -> stack message ------------------------------------------------------------------
+
+def from_lcm(raw: Any, *, gyro_units: str = "deg/s") -> Any:
+    kind = type(raw)
+    if kind is botlab.lidar_t:
+        return m.LidarScan(raw.utime, np.asarray(raw.ranges, dtype=float),
+                           np.asarray(raw.thetas, dtype=float), np.asarray(raw.times, dtype=np.int64),
+                           np.asarray(raw.intensities, dtype=float))
+    if kind in (botlab.pose_xyt_t, botlab.odometry_t, mbot_lcm_msgs.pose2D_t):
+        return Pose2D(float(raw.x), float(raw.y), float(raw.theta), raw.utime)
+    if kind is botlab.mbot_encoder_t:
+        return m.Encoders(raw.utime, raw.leftticks, raw.rightticks, raw.left_delta, raw.right_delta)
+    if kind is mbot_lcm_msgs.mbot_encoders_t:
+        return m.Encoders(raw.utime, raw.ticks[0], raw.ticks[1], raw.delta_ticks[0],
+                          raw.delta_ticks[1], raw.delta_time)
+    if kind is botlab.mbot_imu_t:
+        scale = math.pi / 180.0 if gyro_units == "deg/s" else 1.0
+        return m.Imu(raw.utime, np.asarray(raw.gyro, dtype=float) * scale,
+                     np.asarray(raw.accel, dtype=float), np.asarray(raw.tb_angles, dtype=float))
+    if kind is mbot_lcm_msgs.mbot_imu_t:
+        return m.Imu(raw.utime, np.asarray(raw.gyro, dtype=float), np.asarray(raw.accel, dtype=float),
+                     np.asarray(raw.angles_rpy, dtype=float))
+    if kind is botlab.mbot_motor_command_t:
+        return m.MotorCommand(raw.utime, float(raw.trans_v), float(raw.angular_v))
+    if kind is mbot_lcm_msgs.twist2D_t:
+        return m.MotorCommand(raw.utime, float(raw.vx), float(raw.wz))
+    if kind is mbot_lcm_msgs.mbot_motor_pwm_t:
+        return m.WheelDuty(raw.utime, float(raw.pwm[0]), float(raw.pwm[1]))
+    if kind is mbot_lcm_msgs.mbot_motor_vel_t:
+        return m.WheelSpeeds(raw.utime, float(raw.velocity[0]), float(raw.velocity[1]))
+    if kind is botlab.timestamp_t:
+        return m.Timestamp(raw.utime)
+    if kind is botlab.occupancy_grid_t:
+        cells = np.frombuffer(bytes(np.asarray(raw.cells, dtype=np.int8)), dtype=np.int8)
+        grid = OccupancyGrid(cells.reshape(raw.height, raw.width).copy(), raw.origin_x,
+                             raw.origin_y, raw.meters_per_cell, raw.utime)
+        return grid
+    if kind is botlab.particles_t:
+        poses = np.array([[p.pose.x, p.pose.y, p.pose.theta] for p in raw.particles]).reshape(-1, 3)
+        parents = np.array([[p.parent_pose.x, p.parent_pose.y, p.parent_pose.theta]
+                            for p in raw.particles]).reshape(-1, 3)
+        weights = np.array([p.weight for p in raw.particles], dtype=float)
+        return m.Particles(raw.utime, poses, weights, parents)
+    if kind is botlab.robot_path_t:
+        poses = np.array([[p.x, p.y, p.theta] for p in raw.path], dtype=float).reshape(-1, 3)
+        return m.RobotPath(raw.utime, poses)
+    return raw  # types the stack has no message for (message_received_t) stay as LCM objects
+
+
+# -- stack message -> LCM object ------------------------------------------------------------------
+
+def to_lcm(message: Any, lcm_type: type, *, gyro_units: str = "deg/s") -> Any:
+    raw = lcm_type()
+    if lcm_type is botlab.lidar_t:
+        raw.utime = int(message.utime)
+        raw.num_ranges = len(message)
+        raw.ranges = message.ranges.astype(float).tolist()
+        raw.thetas = message.thetas.astype(float).tolist()
+        raw.times = message.times.astype(np.int64).tolist()
+        raw.intensities = message.intensities.astype(float).tolist()
+    elif lcm_type in (botlab.pose_xyt_t, botlab.odometry_t, mbot_lcm_msgs.pose2D_t):
+        raw.utime, raw.x, raw.y, raw.theta = (int(message.utime), float(message.x),
+                                              float(message.y), float(message.theta))
+    elif lcm_type is botlab.mbot_encoder_t:
+        raw.utime = int(message.utime)
+        raw.leftticks, raw.rightticks = int(message.left_ticks), int(message.right_ticks)
+        raw.left_delta, raw.right_delta = int(message.left_delta), int(message.right_delta)
+    elif lcm_type is mbot_lcm_msgs.mbot_encoders_t:
+        raw.utime = int(message.utime)
+        raw.ticks = [int(message.left_ticks), int(message.right_ticks), 0]
+        raw.delta_ticks = [int(message.left_delta), int(message.right_delta), 0]
+        raw.delta_time = int(message.delta_time)
+    elif lcm_type is botlab.mbot_imu_t:
+        scale = 180.0 / math.pi if gyro_units == "deg/s" else 1.0
+        raw.utime = int(message.utime)
+        raw.gyro = (np.asarray(message.gyro, dtype=float) * scale).tolist()
+        raw.accel = np.asarray(message.accel, dtype=float).tolist()
+        raw.mag = [0.0, 0.0, 0.0]
+        raw.tb_angles = np.asarray(message.angles, dtype=float).tolist()
+        raw.temp = 0.0
+    elif lcm_type is botlab.mbot_motor_command_t:
+        raw.utime, raw.trans_v, raw.angular_v = (int(message.utime), float(message.trans_v),
+                                                 float(message.angular_v))
+    elif lcm_type is mbot_lcm_msgs.twist2D_t:
+        raw.utime, raw.vx, raw.vy, raw.wz = (int(message.utime), float(message.trans_v), 0.0,
+                                             float(message.angular_v))
+    elif lcm_type is mbot_lcm_msgs.mbot_motor_pwm_t:
+        raw.utime, raw.pwm = int(message.utime), [float(message.left), float(message.right), 0.0]
+    elif lcm_type is mbot_lcm_msgs.mbot_motor_vel_t:
+        raw.utime, raw.velocity = int(message.utime), [float(message.left), float(message.right), 0.0]
+    elif lcm_type is botlab.timestamp_t:
+        raw.utime = int(message.utime)
+    elif lcm_type is botlab.occupancy_grid_t:
+        raw.utime = int(message.utime)
+        raw.origin_x, raw.origin_y = float(message.origin_x), float(message.origin_y)
+        raw.meters_per_cell = float(message.meters_per_cell)
+        raw.width, raw.height = message.width, message.height
+        raw.num_cells = message.width * message.height
+        raw.cells = message.cells.reshape(-1).tolist()
+    elif lcm_type is botlab.particles_t:
+        raw.utime = int(message.utime)
+        parents = message.parents if message.parents is not None else message.poses
+        raw.particles = []
+        for pose, parent, weight in zip(message.poses, parents, message.weights):
+            particle = botlab.particle_t()
+            particle.pose = _pose_xyt(pose, message.utime)
+            particle.parent_pose = _pose_xyt(parent, message.utime)
+            particle.weight = float(weight)
+            raw.particles.append(particle)
+        raw.num_particles = len(raw.particles)
+    elif lcm_type is botlab.robot_path_t:
+        raw.utime = int(message.utime)
+        raw.path = [_pose_xyt(p, message.utime) for p in message.poses]
+        raw.path_length = len(raw.path)
+    else:
+        raise TypeError(f"cannot encode {type(message).__name__} as {lcm_type.__name__}")
+    return raw
+
+
+def _pose_xyt(xyt, utime: int) -> botlab.pose_xyt_t:
+    pose = botlab.pose_xyt_t()
+    pose.utime, pose.x, pose.y, pose.theta = int(utime), float(xyt[0]), float(xyt[1]), float(xyt[2])
+    return pose

@@ -1,0 +1,1 @@
+"""Wheel odometry and gyrodometry (report II.A.2-3)."""

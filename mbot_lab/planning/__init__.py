@@ -1,0 +1,1 @@
+"""Path planning and frontier exploration (report II.C)."""

@@ -1,0 +1,1 @@
+"""The pymunk world simulator of the MBot."""
