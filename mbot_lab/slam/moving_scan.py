@@ -1,0 +1,111 @@
+"""Moving-scan correction: where each lidar beam started and where it ended (report II.B.1).
+
+A lidar revolution takes 1/rate seconds (~0.2 s for the W18 Scanse Sweep); the robot moves during
+it. Each beam's origin is the robot pose interpolated at the beam's own time between the pose of the
+previous scan and the pose of this scan (BotLab's ``MovingLaserScan``)::
+
+    u_i = clip((t_i − t_prev) / (t_cur − t_prev), 0, 1)
+    p_i = p_prev + u_i · (p_cur − p_prev)            (θ difference wrapped to (−π, π])
+    beam direction φ_i = θ(p_i) + s · θ_i            s = the source's lidar angle_sign (±1)
+    endpoint e_i = (x_i + r_i cos φ_i, y_i + r_i sin φ_i)
+
+Beam times: when a scan's per-beam ``times`` do not span a meaningful part of the revolution (the
+W18 Sweep logs step them by 1 µs), the beams are spread evenly, in array order, over the scan
+period ``(utime − period, utime]`` where the period is the gap to the previous scan's utime (the
+staff SLAM of those logs stamps its pose at the scan's last beam, i.e. utime is the end of the
+revolution). Beams at or below the minimum range are dropped (no return); beams at or beyond the
+maximum range are kept as *misses* (free space up to the maximum range, no hit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mbot_lab.geometry import wrap_angle
+from mbot_lab.messages import LidarScan
+
+__all__ = ["MovingScan", "beam_times", "interpolate_pose", "moving_scan", "to_local"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class MovingScan:
+    """A scan's beams in the world: origins (M, 3) [x, y, beam direction φ], ranges (M,) [m],
+    endpoints (M, 2) [m], hit (M,) bool (False on a max-range ray), utime [µs] of the scan."""
+
+    utime: int
+    origins: np.ndarray
+    ranges: np.ndarray
+    endpoints: np.ndarray
+    hit: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.ranges.shape[0])
+
+
+def beam_times(scan: LidarScan, period_us: float) -> np.ndarray:
+    """(N,) int64 time [µs] of each beam: the scan's own `times` when they span at least a quarter
+    of the scan period, otherwise spread evenly over ``(utime − period, utime]`` in array order."""
+    n = len(scan)
+    times = np.asarray(scan.times, dtype=np.int64)
+    if n and times.shape == (n,) and (times.max() - times.min()) >= 0.25 * period_us:
+        return times
+    steps = np.arange(1, n + 1, dtype=float) / max(n, 1)
+    return (scan.utime - period_us + steps * period_us).astype(np.int64)
+
+
+def interpolate_pose(t, t0: int, pose0, t1: int, pose1) -> np.ndarray:
+    """(len(t), 3) poses at times `t` [µs], linear between pose0 at t0 and pose1 at t1 (clamped)."""
+    t = np.asarray(t, dtype=float)
+    pose0 = np.asarray(pose0, dtype=float)
+    pose1 = np.asarray(pose1, dtype=float)
+    span = float(t1 - t0)
+    u = np.clip((t - t0) / span, 0.0, 1.0) if span > 0 else np.ones_like(t)
+    delta = pose1 - pose0
+    delta[2] = wrap_angle(delta[2])
+    out = pose0 + u[:, None] * delta
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out
+
+
+def moving_scan(scan: LidarScan, prev_pose, prev_utime: int, pose, *, angle_sign: int = 1,
+                min_range: float = 0.1, max_range: float = 8.0,
+                period_us: float | None = None) -> MovingScan:
+    """The beams of `scan` in the world frame, each from the pose interpolated at its time.
+
+    Args:
+        scan: the revolution; its utime is the time of `pose`.
+        prev_pose, prev_utime: (3,) pose at the previous scan and its utime [µs].
+        pose: (3,) pose at ``scan.utime``.
+        angle_sign: +1 when a beam at sensor angle θ points at heading + θ, −1 for heading − θ.
+        min_range, max_range: [m]; ranges ≤ min_range are dropped, ≥ max_range become misses.
+        period_us: the revolution period; default the gap ``scan.utime − prev_utime``.
+    """
+    ranges = np.asarray(scan.ranges, dtype=float)
+    if period_us is None or period_us <= 0:
+        period_us = float(scan.utime - prev_utime) if scan.utime > prev_utime else 2.0e5
+    times = beam_times(scan, period_us)
+    keep = np.isfinite(ranges) & (ranges > min_range)
+    ranges = np.minimum(ranges[keep], max_range)
+    hit = ranges < max_range
+    start = scan.utime - period_us if prev_utime >= scan.utime else prev_utime
+    origins = interpolate_pose(times[keep], start, prev_pose, scan.utime, pose)
+    origins[:, 2] = origins[:, 2] + angle_sign * np.asarray(scan.thetas, dtype=float)[keep]
+    endpoints = origins[:, :2] + ranges[:, None] * np.column_stack(
+        (np.cos(origins[:, 2]), np.sin(origins[:, 2])))
+    return MovingScan(int(scan.utime), origins, ranges, endpoints, hit)
+
+
+def to_local(beams: MovingScan, pose) -> tuple[np.ndarray, np.ndarray]:
+    """The beams expressed in the frame of `pose` (3,): origins (M, 2) and endpoints (M, 2).
+
+    The sensor model moves this fixed local picture with each particle, so the moving-scan
+    correction (computed once from odometry) costs one rigid transform per particle.
+    """
+    x, y, theta = (float(v) for v in np.asarray(pose, dtype=float))
+    c, s = np.cos(theta), np.sin(theta)
+    rot = np.array([[c, s], [-s, c]])  # world → local
+    origins = (beams.origins[:, :2] - (x, y)) @ rot.T
+    endpoints = (beams.endpoints - (x, y)) @ rot.T
+    return origins, endpoints

@@ -1,0 +1,61 @@
+"""The `mbot-lab` command: every subcommand is listed with a line of help and has --help."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mbot_lab import commands
+from mbot_lab.cli import discover, main
+from mbot_lab.paths import CONVEX_LOG
+
+COMMANDS = [module.NAME for module in discover(commands)]
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, "-m", "mbot_lab.cli", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_help_lists_every_subcommand_with_one_line():
+    result = _run("--help")
+    assert result.returncode == 0
+    for module in discover(commands):
+        line = next(l for l in result.stdout.splitlines() if l.strip().startswith(module.NAME + " "))
+        assert module.HELP.split()[0] in line
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_subcommand_has_help(name, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main([name, "--help"])
+    assert exit_info.value.code == 0
+    assert "usage: mbot-lab " + name in capsys.readouterr().out
+
+
+def test_log_info_json_on_the_real_log(capsys):
+    assert main(["log", "info", str(CONVEX_LOG), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["channels"]["LIDAR"] == {"type": "lidar_t", "count": 133, "rate_hz": pytest.approx(5.0, abs=0.1),
+                                         "bad_fingerprints": 0}
+    assert data["channels"]["TRUE_POSE"]["count"] == 2543
+    assert data["duration_s"] == pytest.approx(26.6, abs=0.1)
+
+
+def test_user_errors_are_one_sentence_and_non_zero(tmp_path):
+    bogus = tmp_path / "bogus.log"
+    bogus.write_text("not a log")
+    result = _run("log", "info", str(bogus))
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0 and "not an LCM log" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_truncated_log_is_a_warning_not_a_failure(tmp_path):
+    cut = tmp_path / "cut.log"
+    cut.write_bytes(CONVEX_LOG.read_bytes()[:100_000])
+    result = _run("log", "info", str(cut), "--json")
+    assert result.returncode == 0
+    data = json.loads(result.stdout)
+    assert data["damage"] and "truncated" in data["damage"]

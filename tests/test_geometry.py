@@ -1,0 +1,35 @@
+"""Angles and poses."""
+
+import math
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from mbot_lab.geometry import Pose2D, wrap_angle
+
+angles = st.floats(-100, 100, allow_nan=False)
+
+
+@given(angles)
+def test_wrap_angle_lands_in_the_half_open_interval(theta):
+    wrapped = wrap_angle(theta)
+    assert -math.pi < wrapped <= math.pi
+    assert math.isclose(math.cos(wrapped), math.cos(theta), abs_tol=1e-9)
+    assert math.isclose(math.sin(wrapped), math.sin(theta), abs_tol=1e-9)
+
+
+def test_wrap_angle_keeps_pi_and_maps_minus_pi_to_pi():
+    assert wrap_angle(math.pi) == math.pi
+    assert wrap_angle(-math.pi) == math.pi
+    np.testing.assert_allclose(wrap_angle(np.array([0.0, 3 * math.pi, -0.5])), [0.0, math.pi, -0.5])
+
+
+@given(angles, st.floats(-5, 5), st.floats(-5, 5))
+def test_compose_moves_in_the_pose_frame(theta, dx, dy):
+    pose = Pose2D(1.0, 2.0, theta)
+    moved = pose.compose(Pose2D(dx, dy, 0.0))
+    assert math.isclose(moved.distance_to(pose), math.hypot(dx, dy), abs_tol=1e-9)
+    forward = pose.compose(Pose2D(1.0, 0.0, 0.0))
+    heading = math.atan2(forward.y - pose.y, forward.x - pose.x)
+    assert abs(wrap_angle(heading - theta)) < 1e-6
