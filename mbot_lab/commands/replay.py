@@ -1,0 +1,207 @@
+"""Run mapping, MCL or SLAM on a recorded LCM log, faster than real time, and score it.
+
+    mbot-lab replay LOG --mode slam --json
+    mbot-lab replay LOG --mode localization --map worlds/maps/sweep_convex_10mx10m_5cm.map
+    mbot-lab replay LOG --mode mapping --truth TRUE_POSE --map-truth MAP
+
+The estimate (one pose per scan) is scored against the truth channel of the same log (TRUE_POSE by
+default; SLAM_POSE scores against the log's own SLAM): raw RMSE, and RMSE after the best SE(2)
+alignment and the best constant time offset within ±1 s (`mbot_lab.metrics`). In `mapping` mode
+the estimate is the pose channel (SLAM_POSE) itself, so `--mode mapping --truth TRUE_POSE` scores
+the log's own SLAM. With --out DIR the run writes DIR/poses.csv, DIR/slam.log (SLAM_POSE,
+SLAM_MAP, SLAM_PARTICLES as LCM, for the course's tools) and DIR/map.map.
+
+The W18 course logs (Scanse Sweep: thetas that run from 2π down to 0) select the `botlab-w18`
+robot preset unless --preset or --robot-config says otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mbot_lab import messages as m
+from mbot_lab.bus import Bus
+from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
+from mbot_lab.config import load_robot_config
+from mbot_lab.errors import MbotLabError
+from mbot_lab.metrics import compare_maps, score_trajectory
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
+from mbot_lab.sources.replay import ReplaySource
+
+NAME = "replay"
+HELP = "run mapping / localization / SLAM on an LCM log and score it against its ground truth"
+
+LOG_PREFIX = "LOG/"  # the log's own SLAM channels are replayed under this prefix
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("log", help="LCM log file")
+    parser.add_argument("--mode", choices=MODES, default="slam", help="what to run (default: slam)")
+    parser.add_argument("--map", metavar="MAP", help="the map (.map) for localization mode")
+    parser.add_argument("--map-truth", metavar="MAP", help="ground-truth map to score the produced map")
+    parser.add_argument("--particles", type=int, default=1000, help="particle count (default 1000)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--truth", default=m.TRUE_POSE, help="truth channel: TRUE_POSE (default) or SLAM_POSE")
+    parser.add_argument("--pose-channel", default=m.SLAM_POSE,
+                        help="poses for mapping mode (default SLAM_POSE)")
+    parser.add_argument("--start", default="0,0,0",
+                        help="start pose x,y,theta or 'uniform' (localization; default 0,0,0)")
+    parser.add_argument("--sensor-model", choices=("likelihood_field", "endpoint"),
+                        default="likelihood_field", help="sensor model (default likelihood_field)")
+    parser.add_argument("--out", metavar="DIR", help="write poses.csv, slam.log and map.map here")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    add_stack_options(parser)
+
+
+def detect_preset(source: ReplaySource) -> str | None:
+    """``botlab-w18`` for a Scanse Sweep log (beam thetas running downward), else None."""
+    for utime, channel, message in source.events:
+        if channel == m.LIDAR and len(message) > 1:
+            return "botlab-w18" if message.thetas[0] > message.thetas[-1] else None
+    return None
+
+
+def _start(text: str):
+    if text.strip().lower() == "uniform":
+        return "uniform"
+    try:
+        values = [float(v) for v in text.split(",")]
+        if len(values) != 3:
+            raise ValueError
+    except ValueError:
+        raise MbotLabError(f"--start must be x,y,theta or 'uniform' (got {text!r})") from None
+    return tuple(values)
+
+
+def _trajectory(source: ReplaySource, channel: str) -> np.ndarray:
+    rows = [(u, msg.x, msg.y, msg.theta) for u, ch, msg in source.events if ch == channel]
+    return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mbot_lab.slam.sensor_model import SensorParams
+
+    source = ReplaySource(args.log, exclude=(m.SLAM_MAP, m.SLAM_PARTICLES),
+                          remap={m.SLAM_POSE: LOG_PREFIX + m.SLAM_POSE})
+    preset_name = args.preset
+    if preset_name is None and args.robot_config is None:
+        preset_name = detect_preset(source)
+    robot = load_robot_config(args.robot_config, preset_name=preset_name)
+    registry = registry_from_args(args)
+    if args.particles < 1:
+        raise MbotLabError("--particles must be at least 1")
+    channels = {ch for _, ch, _ in source.events}
+    if m.LIDAR not in channels:
+        raise MbotLabError(f"{args.log} has no LIDAR messages to replay")
+    odometry_channel = next((c for c in (m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY) if c in channels), None)
+    if odometry_channel is None and args.mode != "mapping":
+        raise MbotLabError(f"{args.log} has neither ODOMETRY nor MBOT_ENCODERS for the action model")
+    pose_channel = args.pose_channel
+    if args.mode == "mapping":
+        if pose_channel not in channels:
+            raise MbotLabError(f"{args.log} has no {pose_channel} poses to map with")
+        if pose_channel == m.SLAM_POSE:
+            pose_channel = LOG_PREFIX + m.SLAM_POSE
+    grid = None
+    if args.map:
+        grid = OccupancyGrid.read(args.map)
+    elif args.mode == "localization":
+        raise MbotLabError("localization mode needs --map MAP")
+    config = SlamConfig(mode=args.mode, particles=args.particles, seed=args.seed,
+                        pose_channel=pose_channel, odometry_channel=odometry_channel or m.ODOMETRY,
+                        start=_start(args.start), sensor=SensorParams(model=args.sensor_model))
+    node = SlamNode(config, robot=robot, registry=registry, grid=grid)
+    bus = Bus()
+    writer = None
+    if args.out:
+        from mbot_lab.logs import codec
+        from mbot_lab.logs.eventlog import LogWriter
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        writer = LogWriter(out / "slam.log")
+
+        def record(channel):
+            return lambda msg: writer.write(channel, msg.utime, codec.encode(channel, msg))
+
+        for channel in (m.SLAM_POSE, m.SLAM_MAP, m.SLAM_PARTICLES):
+            bus.subscribe(channel, record(channel))
+    node.attach(bus)
+    source.attach(bus)
+    started = time.perf_counter()
+    try:
+        source.run()
+        node.flush()
+    finally:
+        if writer is not None:
+            writer.close()
+    wall = time.perf_counter() - started
+    estimate = node.poses
+    result: dict = {"log": str(args.log), "mode": args.mode, "preset": robot.name,
+                    "particles": args.particles if args.mode != "mapping" else 0, "seed": args.seed,
+                    "scans": node.scans, "wall_s": wall,
+                    "realtime_factor": source.duration_s / wall if wall > 0 else float("inf"),
+                    "truth": args.truth}
+    truth_channel = LOG_PREFIX + m.SLAM_POSE if args.truth == m.SLAM_POSE else args.truth
+    truth = _trajectory(source, truth_channel if truth_channel in source.remap.values() else args.truth)
+    if truth.shape[0] == 0:
+        truth = _trajectory(source, args.truth)
+    if truth.shape[0] >= 2 and estimate.shape[0] > 0:
+        score = score_trajectory(estimate, truth)
+        result.update({"rmse": {"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},
+                       "time_offset_s": score.time_offset_s, "alignment": list(score.transform),
+                       "scored_poses": score.samples})
+        if odometry_channel in (m.ODOMETRY, m.MBOT_ODOMETRY):
+            odo = _trajectory(source, odometry_channel)
+            base = score_trajectory(np.column_stack((estimate[:, 0], _interp(odo, estimate[:, 0]))), truth)
+            result["odometry_rmse"] = {"raw": base.raw.as_dict(), "aligned": base.aligned.as_dict()}
+    else:
+        result["rmse"] = None
+        result["warning"] = f"no {args.truth} poses in the log to score against"
+    if args.map_truth:
+        result["map"] = compare_maps(node.grid, OccupancyGrid.read(args.map_truth)).as_dict()
+    if node.filter is not None and node.filter.resets:
+        result["weight_resets"] = node.filter.resets
+    if args.out:
+        out = Path(args.out)
+        np.savetxt(out / "poses.csv", estimate, delimiter=",", header="utime,x,y,theta", comments="",
+                   fmt=["%d", "%.6f", "%.6f", "%.6f"])
+        node.grid.write(out / "map.map")
+        result["outputs"] = {"poses": str(out / "poses.csv"), "log": str(out / "slam.log"),
+                             "map": str(out / "map.map")}
+    if args.json:
+        print_json(result)
+    else:
+        _print_text(result)
+    return 0
+
+
+def _interp(trajectory: np.ndarray, utimes: np.ndarray) -> np.ndarray:
+    from mbot_lab.metrics import interpolate_trajectory
+
+    clipped = np.clip(utimes, trajectory[0, 0], trajectory[-1, 0])
+    return interpolate_trajectory(trajectory, clipped)[0]
+
+
+def _print_text(result: dict) -> None:
+    print(f"{result['log']}: mode {result['mode']}, {result['scans']} scans, preset {result['preset']}, "
+          f"{result['wall_s']:.2f} s ({result['realtime_factor']:.1f}x real time)")
+    if result.get("rmse"):
+        for kind in ("raw", "aligned"):
+            r = result["rmse"][kind]
+            print(f"  RMSE vs {result['truth']} {kind:7s}: x {r['x']:.4f} m  y {r['y']:.4f} m  "
+                  f"position {r['position']:.4f} m  theta {r['theta']:.4f} rad")
+        print(f"  time offset {result['time_offset_s']:+.3f} s")
+    elif result.get("warning"):
+        print(f"  {result['warning']}")
+    if "map" in result:
+        s = result["map"]
+        print(f"  map: occupied precision {s['precision']:.3f}, recall {s['recall']:.3f} (within one cell), "
+              f"free agreement {s['free_agreement']:.3f}")
+    for name, path in result.get("outputs", {}).items():
+        print(f"  wrote {path}")

@@ -1,0 +1,101 @@
+"""The terminal UI: the map, the poses and what the robot is doing, on the simulator (default), a
+recorded log (--replay) or the robot (--serial). Press ? inside for the keys."""
+
+from __future__ import annotations
+
+import argparse
+
+from mbot_lab.commands._options import add_stack_options, registry_from_args, robot_from_args
+from mbot_lab.errors import MbotLabError
+
+NAME = "tui"
+HELP = "the terminal UI on the simulator, a replay or the robot"
+DEFAULT_WORLD = "convex"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    source = parser.add_argument_group("source (default: the simulator)")
+    source.add_argument("--world", default=DEFAULT_WORLD, help=f"simulator world name or file "
+                        f"(default: {DEFAULT_WORLD}; see worlds/)")
+    source.add_argument("--seed", type=int, default=0, help="seed of the simulator and the filter")
+    source.add_argument("--replay", metavar="LOG", help="play an LCM log through the stack")
+    source.add_argument("--speed", type=float, default=1.0, help="replay / simulation speed")
+    source.add_argument("--serial", metavar="PORT", help="the Pico: a device, a pty path or 'auto'")
+    source.add_argument("--lidar", metavar="PORT", help="the RPLidar's serial port (with --serial)")
+    source.add_argument("--legacy", action="store_true", help="the older Pico firmware (with --serial)")
+    view = parser.add_argument_group("display")
+    view.add_argument("--ascii", action="store_true", help="plain ASCII map for terminals without Unicode")
+    view.add_argument("--fps", type=float, default=None, help="screen refreshes per second "
+                      "(default 10, 5 over SSH)")
+    parser.add_argument("--mode", default=None, choices=("slam", "localization", "mapping", "action"),
+                        help="SLAM mode (default: slam; mapping for a log with SLAM_POSE)")
+    parser.add_argument("--map", metavar="MAP", help="a .map file for localization mode")
+    parser.add_argument("--particles", type=int, default=300, help="particles of the filter")
+    parser.add_argument("--record-dir", default=".", help="where r writes its LCM logs")
+    add_stack_options(parser)
+
+
+def build_session(args: argparse.Namespace):
+    """The source, the bus, the stack and the runner that `args` ask for."""
+    from mbot_lab import messages as m
+    from mbot_lab.bus import Bus
+    from mbot_lab.slam.occupancy_grid import OccupancyGrid
+    from mbot_lab.stack import Stack
+    from tui.runtime import StackRunner
+
+    registry = registry_from_args(args)
+    bus = Bus()
+    grid = OccupancyGrid.read(args.map) if args.map else None
+    start = (0.0, 0.0, 0.0)
+    odometry_channel = m.ODOMETRY
+    truth = m.TRUE_POSE
+    if args.replay:
+        from mbot_lab.commands.replay import LOG_PREFIX, detect_preset
+        from mbot_lab.config import load_robot_config
+        from mbot_lab.sources.replay import ReplaySource
+
+        # The log's own SLAM output stays visible to the stack under LOG_*, ours takes the names.
+        source = ReplaySource(args.replay, remap={c: LOG_PREFIX + c for c in
+                                                  (m.SLAM_POSE, m.SLAM_MAP, m.SLAM_PARTICLES)})
+        preset_name = args.preset or (None if args.robot_config else detect_preset(source))
+        robot = load_robot_config(args.robot_config, preset_name=preset_name)
+        channels = {event.channel for event in source.events}
+        truth = LOG_PREFIX + m.SLAM_POSE if m.SLAM_POSE in channels else m.TRUE_POSE
+        if m.ODOMETRY not in channels and m.MBOT_ENCODERS in channels:
+            odometry_channel = m.MBOT_ENCODERS
+        mode = args.mode or "slam"
+        first = next((e.message for e in source.events if e.channel in (m.SLAM_POSE, m.TRUE_POSE)), None)
+        if first is not None:
+            start = (first.x, first.y, first.theta)
+    elif args.serial:
+        from mbot_lab.sources.serial import SerialSource
+
+        robot = robot_from_args(args)
+        source = SerialSource(args.serial, lidar=args.lidar, legacy=args.legacy, robot=robot)
+        mode = args.mode or "slam"
+    else:
+        from mbot_lab.sources.sim import SimSource
+
+        robot = robot_from_args(args)
+        source = SimSource(world=args.world, seed=args.seed, robot=robot, registry=registry)
+        pose = source.true_pose
+        start = (pose.x, pose.y, pose.theta)
+        mode = args.mode or "slam"
+    source.attach(bus)
+    stack = Stack(bus, robot, registry, mode=mode, grid=grid, particles=args.particles,
+                  seed=args.seed, start=start, truth_channel=truth,
+                  odometry_channel=odometry_channel, drive=not args.replay)
+    runner = StackRunner(source, stack, bus, robot, speed=args.speed, record_dir=args.record_dir,
+                         students=tuple(sorted(registry.student)))
+    return runner
+
+
+def run(args: argparse.Namespace) -> int:
+    from tui.app import MbotLabApp
+
+    runner = build_session(args)
+    app = MbotLabApp(runner, ascii=args.ascii, fps=args.fps)
+    app.run()
+    if app.return_code not in (None, 0):
+        raise MbotLabError("the terminal UI stopped with an error")
+    return 0

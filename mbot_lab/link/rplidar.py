@@ -1,0 +1,366 @@
+"""The RPLidar A1 over its own serial port (115200 baud): standard scan, one LIDAR scan per turn.
+
+The protocol (Slamtec SDK ``sl_lidar_cmd.h`` / ``sl_lidar_protocol.h``, ``rplidar_cmd.h`` in older
+SDKs):
+
+* A request is ``A5 cmd`` or, with a payload, ``A5 cmd size payload checksum`` where the checksum
+  is the XOR of every byte before it. STOP ``A5 25``, RESET ``A5 40``, SCAN ``A5 20``,
+  GET_INFO ``A5 50``, GET_HEALTH ``A5 52``, SET_MOTOR_PWM ``A5 F0 02 pwm_lo pwm_hi cs``.
+* A response starts with a 7-byte descriptor ``A5 5A size(30 bits)|mode(2 bits) type``; the
+  standard scan's is ``A5 5A 05 00 00 40 81`` (5-byte nodes, "multiple response" mode, type 0x81).
+* A measurement node: byte 0 = start-of-turn bit S (bit 0), its inverse (bit 1), quality (bits
+  2–7); bytes 1–2 = check bit C = 1 (bit 0) and angle_q6 (bits 1–15, degrees · 64); bytes 3–4 =
+  distance_q2 (millimetres · 4, 0 = no return), little endian. The SDK accepts a node only if
+  S ≠ ¬S and C = 1; so do we, moving on by one byte otherwise (resynchronisation).
+* Motor: on the A1's USB adapter the motor is switched by DTR (clear = run), on A2/A3 accessory
+  boards by SET_MOTOR_PWM. We do both, with PWM 700 like the course's driver.
+
+Scans are packed like the course's driver (W23 ``rplidar_driver.cpp``): one `LidarScan` per
+revolution, range = distance/1000 m, θ = 2π − sensor angle (the sensor turns clockwise; θ is
+counter-clockwise, so `LidarConfig.angle_sign` = +1), beams re-ordered so θ ascends, quality as
+intensity, utime = the time the revolution was complete. Unlike the course's driver, which stamps
+every beam with the same time, the beam times are spread evenly over the revolution, in the order
+the sensor measured them, so a moving-scan correction can use them.
+
+A descriptor that does not start with ``A5 5A`` (what an A1 sends after an unclean stop: the
+previous scan's nodes are still in flight) makes the driver stop, flush and restart the scan.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import time
+import warnings
+from collections import Counter
+from typing import Callable
+
+import numpy as np
+import serial
+
+from mbot_lab.link.ports import LinkLost, SerialPortError, find_lidar_port, open_port
+from mbot_lab.messages import LidarScan
+
+SYNC = 0xA5
+CMD_STOP = 0x25
+CMD_SCAN = 0x20
+CMD_FORCE_SCAN = 0x21
+CMD_RESET = 0x40
+CMD_GET_INFO = 0x50
+CMD_GET_HEALTH = 0x52
+CMD_SET_MOTOR_PWM = 0xF0
+SCAN_DESCRIPTOR = bytes((0xA5, 0x5A, 0x05, 0x00, 0x00, 0x40, 0x81))
+NODE_LEN = 5
+DEFAULT_MOTOR_PWM = 700
+
+
+def request(cmd: int, payload: bytes = b"") -> bytes:
+    """A request packet; with a payload: ``A5 cmd size payload xor-checksum``."""
+    if not payload:
+        return bytes((SYNC, cmd))
+    packet = bytes((SYNC, cmd, len(payload))) + payload
+    check = 0
+    for b in packet:
+        check ^= b
+    return packet + bytes((check,))
+
+
+def motor_pwm_request(pwm: int) -> bytes:
+    return request(CMD_SET_MOTOR_PWM, int(pwm).to_bytes(2, "little"))
+
+
+def encode_node(angle_deg: float, distance_mm: float, quality: int, start: bool) -> bytes:
+    """One 5-byte standard-scan measurement node."""
+    s = 1 if start else 0
+    q = max(0, min(63, int(quality)))
+    angle_q6 = int(round(angle_deg * 64.0)) % (360 * 64)
+    dist_q2 = max(0, min(0xFFFF, int(round(distance_mm * 4.0))))
+    return bytes((q << 2 | (1 - s) << 1 | s,
+                  (angle_q6 << 1 | 1) & 0xFF, (angle_q6 >> 7) & 0xFF,
+                  dist_q2 & 0xFF, dist_q2 >> 8))
+
+
+class NodeParser:
+    """Incremental parser of measurement nodes; bad bytes are skipped one at a time."""
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self.errors: Counter[str] = Counter({"bad_node_bytes": 0})
+
+    def feed(self, chunk: bytes) -> list[tuple[bool, int, float, float]]:
+        """(start, quality, angle [deg], distance [mm]) for each whole node in the stream."""
+        buf = self._buf
+        buf += chunk
+        out = []
+        pos = 0
+        n = len(buf)
+        while n - pos >= NODE_LEN:
+            b0, b1 = buf[pos], buf[pos + 1]
+            if not ((b0 ^ (b0 >> 1)) & 1) or not (b1 & 1):
+                self.errors["bad_node_bytes"] += 1
+                pos += 1
+                continue
+            angle_q6 = (b1 | buf[pos + 2] << 8) >> 1
+            if angle_q6 >= 360 * 64:
+                self.errors["bad_node_bytes"] += 1
+                pos += 1
+                continue
+            dist_q2 = buf[pos + 3] | buf[pos + 4] << 8
+            out.append((bool(b0 & 1), b0 >> 2, angle_q6 / 64.0, dist_q2 / 4.0))
+            pos += NODE_LEN
+        del buf[:pos]
+        return out
+
+    def reset(self) -> None:
+        self._buf.clear()
+
+
+class ScanAssembler:
+    """Nodes in, one `LidarScan` per revolution out (the course driver's conventions)."""
+
+    def __init__(self, *, min_beams: int = 10) -> None:
+        self.min_beams = min_beams
+        self._nodes: list[tuple[int, float, float]] = []
+        self._started = False
+        self._t_start: int | None = None
+
+    def add(self, nodes, now_us: int) -> list[LidarScan]:
+        """Add parsed nodes received at `now_us`; the scans of the revolutions they completed."""
+        scans = []
+        for start, quality, angle, dist in nodes:
+            if start:
+                if self._started and len(self._nodes) >= self.min_beams:
+                    scans.append(self._pack(now_us))
+                self._nodes = []
+                self._started = True
+                self._t_start = now_us
+            if self._started:  # nodes before the first start bit belong to a partial turn
+                self._nodes.append((quality, angle, dist))
+        return scans
+
+    def reset(self) -> None:
+        self._nodes = []
+        self._started = False
+        self._t_start = None
+
+    def _pack(self, now_us: int) -> LidarScan:
+        nodes = np.asarray(self._nodes, dtype=float)
+        quality, angle_deg, dist_mm = nodes[:, 0], nodes[:, 1], nodes[:, 2]
+        t0 = self._t_start if self._t_start is not None else now_us
+        span = max(now_us - t0, 0)
+        times = t0 + (np.arange(len(nodes)) * span // max(len(nodes), 1)).astype(np.int64)
+        thetas = np.mod(2.0 * math.pi - np.radians(angle_deg), 2.0 * math.pi)
+        order = np.argsort(thetas, kind="stable")
+        return LidarScan(utime=int(now_us), ranges=(dist_mm / 1000.0)[order],
+                         thetas=thetas[order], times=np.asarray(times, dtype=np.int64)[order],
+                         intensities=quality[order])
+
+
+class RplidarDriver:
+    """The RPLidar A1: `start()`, then `poll()` for scans, `stop()` at the end.
+
+    Args:
+        port: device, pty, symlink, URL or ``"auto"``.
+        motor_pwm: SET_MOTOR_PWM value (A2/A3 accessory boards; the A1 runs on DTR).
+        descriptor_timeout: [s] to wait for the scan descriptor before restarting the scan.
+        data_timeout: [s] without a node while scanning before restarting the scan.
+        max_restarts: restarts in a row without a good descriptor before giving up.
+    """
+
+    def __init__(self, port: str = "auto", *, baudrate: int = 115200,
+                 motor_pwm: int = DEFAULT_MOTOR_PWM, descriptor_timeout: float = 1.0,
+                 data_timeout: float = 1.0, max_restarts: int = 5,
+                 reconnect_interval: float = 0.25, reconnect_timeout: float | None = 10.0,
+                 clock: Callable[[], float] = time.time,
+                 opener: Callable[..., serial.SerialBase] = serial.serial_for_url) -> None:
+        self.requested = port
+        self.baudrate = baudrate
+        self.motor_pwm = motor_pwm
+        self.descriptor_timeout = descriptor_timeout
+        self.data_timeout = data_timeout
+        self.max_restarts = max_restarts
+        self.reconnect_interval = reconnect_interval
+        self.reconnect_timeout = reconnect_timeout
+        self.clock = clock
+        self.opener = opener
+        self.parser = NodeParser()
+        self.assembler = ScanAssembler()
+        self.stats: Counter[str] = Counter()
+        """bad_descriptors, restarts, scans, disconnects, reconnects."""
+        self.path: str | None = None
+        self._port: serial.SerialBase | None = None
+        self._state = "idle"
+        self._desc = bytearray()
+        self._deadline = 0.0
+        self._restarts_in_row = 0
+        self._lost_at: float | None = None
+        self._next_attempt = 0.0
+
+    @property
+    def errors(self) -> Counter:
+        out = Counter(self.parser.errors)
+        out["bad_descriptors"] = self.stats["bad_descriptors"]
+        return out
+
+    @property
+    def scanning(self) -> bool:
+        return self._state == "scanning"
+
+    def fileno(self) -> int | None:
+        try:
+            return self._port.fileno() if self._port is not None else None
+        except Exception:
+            return None
+
+    # --- start and stop ------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Open the port, start the motor and request a standard scan."""
+        path = find_lidar_port() if self.requested == "auto" else self.requested
+        self._port = open_port(path, baudrate=self.baudrate, what="lidar serial port",
+                               opener=self.opener)
+        self.path = path
+        self._lost_at = None
+        self._motor(True)
+        self._restart_scan(count=False)
+
+    def stop(self) -> None:
+        """Stop the scan and the motor, release the port."""
+        if self._port is not None:
+            try:
+                self._port.write(request(CMD_STOP))
+                time.sleep(0.002)  # the A1 needs ≥ 1 ms after STOP before the next request
+                self._port.write(motor_pwm_request(0))
+                self._set_dtr(True)
+                self._port.flush()
+            except (serial.SerialException, OSError):
+                pass
+            try:
+                self._port.close()
+            except Exception:
+                pass
+        self._port = None
+        self._state = "idle"
+
+    close = stop
+
+    def __enter__(self) -> "RplidarDriver":
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    # --- reading -------------------------------------------------------------------------------
+
+    def poll(self, timeout: float = 0.0) -> list[LidarScan]:
+        """Read what has arrived (waiting up to `timeout` [s]); the revolutions it completed."""
+        if self._port is None:
+            self._try_reconnect()
+            return []
+        try:
+            fd = self.fileno()
+            if timeout and fd is not None:
+                select.select([fd], [], [], timeout)
+            data = self._port.read(65536)
+        except (serial.SerialException, OSError) as exc:
+            self._drop(exc)
+            return []
+        now = time.monotonic()
+        if self._state == "descriptor":
+            self._desc += data
+            if len(self._desc) < len(SCAN_DESCRIPTOR):
+                if now > self._deadline:
+                    self._bad_descriptor("no scan descriptor")
+                return []
+            head, data = bytes(self._desc[:7]), bytes(self._desc[7:])
+            self._desc.clear()
+            if head != SCAN_DESCRIPTOR:
+                self._bad_descriptor(f"descriptor {head.hex(' ')}")
+                return []
+            self._state = "scanning"
+            self._restarts_in_row = 0
+            self._deadline = now + self.data_timeout
+        if self._state != "scanning":
+            return []
+        nodes = self.parser.feed(data)
+        if nodes:
+            self._deadline = now + self.data_timeout
+        elif now > self._deadline:
+            self.stats["stalls"] += 1
+            self._restart_scan()
+            return []
+        scans = self.assembler.add(nodes, int(self.clock() * 1e6))
+        self.stats["scans"] += len(scans)
+        return scans
+
+    # --- internals -----------------------------------------------------------------------------
+
+    def _motor(self, on: bool) -> None:
+        self._set_dtr(not on)
+        self._port.write(motor_pwm_request(self.motor_pwm if on else 0))
+
+    def _set_dtr(self, value: bool) -> None:
+        try:
+            self._port.dtr = value
+        except (OSError, serial.SerialException, AttributeError):
+            pass  # a pty or a URL has no modem lines
+
+    def _restart_scan(self, *, count: bool = True) -> None:
+        """Stop, flush what is in flight, request a new scan."""
+        if count:
+            self.stats["restarts"] += 1
+        self._port.write(request(CMD_STOP))
+        self._port.flush()
+        time.sleep(0.01)
+        for _ in range(3):  # nodes already on the wire keep arriving for a moment
+            self._port.reset_input_buffer()
+            time.sleep(0.005)
+        self.parser.reset()
+        self.assembler.reset()
+        self._desc.clear()
+        self._port.write(request(CMD_SCAN))
+        self._state = "descriptor"
+        self._deadline = time.monotonic() + self.descriptor_timeout
+
+    def _bad_descriptor(self, what: str) -> None:
+        self.stats["bad_descriptors"] += 1
+        self._restarts_in_row += 1
+        if self._restarts_in_row > self.max_restarts:
+            self._state = "idle"
+            raise SerialPortError(
+                f"the RPLidar on {self.path} does not answer the scan request ({what} after "
+                f"{self.max_restarts} restarts); is this the lidar's port, and is it powered?")
+        self._restart_scan()
+
+    def _drop(self, exc: BaseException) -> None:
+        try:
+            self._port.close()
+        except Exception:
+            pass
+        self._port = None
+        self._state = "idle"
+        self.stats["disconnects"] += 1
+        self._lost_at = time.monotonic()
+        self._next_attempt = self._lost_at + self.reconnect_interval
+        warnings.warn(f"lost the RPLidar on {self.path} ({str(exc).splitlines()[0]}); reopening "
+                      "the port", stacklevel=3)
+
+    def _try_reconnect(self) -> None:
+        if self._lost_at is None:
+            return
+        now = time.monotonic()
+        if now >= self._next_attempt:
+            self._next_attempt = now + self.reconnect_interval
+            lost = self._lost_at
+            try:
+                self.start()
+                self.stats["reconnects"] += 1
+                return
+            except SerialPortError:
+                self._lost_at = lost
+        if (self.reconnect_timeout is not None and self._lost_at is not None
+                and now - self._lost_at > self.reconnect_timeout):
+            self._lost_at = None
+            raise LinkLost(f"the RPLidar on {self.path} went away (cable pulled?) and did not "
+                           f"come back within {self.reconnect_timeout:.0f} s")

@@ -1,0 +1,386 @@
+"""The topics of the Pi ↔ Pico serial link and their payloads: packed little-endian C structs.
+
+Two firmware generations (see ../shared/PROTOCOLS.md, "Pi ↔ Pico serial protocol"):
+
+* `CLASSIC` — the current MBot Classic firmware (F23+, `mbot-project/mbot_firmware`
+  ``src/mbot_channels.h`` for the ids, the ``serial_*_t`` structs generated from the
+  `mbot_lcm_base/mbot_msgs` LCM types by ``lcm_serial_gen.py`` for the layouts). The default.
+* `LEGACY` — the older Pico firmware of the seed report's generation (F22–W23,
+  ``comms/include/comms/mbot_messages.h`` / ``messages_mb.h``), selected with ``--legacy``.
+
+A payload is the raw memory of the struct: the LCM type's fields in the same order, packed, little
+endian, no fingerprint. Every `Topic` knows its layout (`pack` / `unpack` of a dict of fields),
+which side sends it, and the bus channel and `mbot_lab.messages` type it becomes on the host
+(`to_message` / `from_message`). Wheel slots follow the firmware: index 0 = left (MOT_L),
+1 = right (MOT_R), 2 unused on a differential robot.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Mapping
+
+import numpy as np
+
+from mbot_lab import messages as m
+from mbot_lab.config import RobotConfig
+from mbot_lab.geometry import Pose2D
+
+# Channels of the firmware that the stack's message module does not name.
+MBOT_ODOMETRY_RESET = "MBOT_ODOMETRY_RESET"
+MBOT_ENCODERS_RESET = "MBOT_ENCODERS_RESET"
+MBOT_ANALOG_IN = "MBOT_ANALOG_IN"
+
+PICO = "pico"   # the Pico sends it
+HOST = "host"   # the Pi sends it
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class AnalogIn:
+    """MBOT_ANALOG_IN: the Pico's ADC. raw: (4,) counts; volts: (4,) [V] (channel 3 = battery)."""
+
+    utime: int
+    raw: np.ndarray
+    volts: np.ndarray
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic id and the packed struct it carries.
+
+    fields: (name, struct code, count) in wire order; a count above 1 is a C array.
+    """
+
+    id: int
+    name: str
+    c_struct: str
+    fields: tuple[tuple[str, str, int], ...]
+    sender: str
+    kind: str
+    channel: str | None = None
+    layout: struct.Struct = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        fmt = "<" + "".join(f"{count}{code}" if count > 1 else code
+                            for _, code, count in self.fields)
+        object.__setattr__(self, "layout", struct.Struct(fmt))
+
+    @property
+    def size(self) -> int:
+        """Payload size [bytes]."""
+        return self.layout.size
+
+    def pack(self, values: Mapping[str, Any]) -> bytes:
+        flat: list[Any] = []
+        for name, _, count in self.fields:
+            value = values[name]
+            if count > 1:
+                value = list(value)
+                if len(value) != count:
+                    raise ValueError(f"{self.name}.{name} needs {count} values, got {len(value)}")
+                flat.extend(value)
+            else:
+                flat.append(value)
+        return self.layout.pack(*flat)
+
+    def unpack(self, payload: bytes) -> dict[str, Any]:
+        flat = self.layout.unpack(payload)
+        out: dict[str, Any] = {}
+        i = 0
+        for name, _, count in self.fields:
+            if count > 1:
+                out[name] = list(flat[i:i + count])
+            else:
+                out[name] = flat[i]
+            i += count
+        return out
+
+    def to_message(self, values: Mapping[str, Any], robot: RobotConfig | None = None) -> Any:
+        """The `mbot_lab.messages` object for a decoded payload (None where the stack has none)."""
+        convert = _CONVERTERS.get(self.kind)
+        return None if convert is None else convert[0](values, robot or RobotConfig())
+
+    def from_message(self, message: Any, robot: RobotConfig | None = None) -> dict[str, Any]:
+        """The payload fields for a stack message (inverse of `to_message`)."""
+        convert = _CONVERTERS.get(self.kind)
+        if convert is None:
+            raise ValueError(f"topic {self.name} has no stack message")
+        return convert[1](message, robot or RobotConfig())
+
+    def encode(self, message: Any, robot: RobotConfig | None = None) -> bytes:
+        return self.pack(self.from_message(message, robot))
+
+
+class TopicTable:
+    """The topics of one firmware generation, by id and by name."""
+
+    def __init__(self, name: str, topics: Iterable[Topic]) -> None:
+        self.name = name
+        self.by_id: dict[int, Topic] = {}
+        self.by_name: dict[str, Topic] = {}
+        for topic in topics:
+            if topic.id in self.by_id:
+                raise ValueError(f"duplicate topic id {topic.id} in {name}")
+            self.by_id[topic.id] = topic
+            self.by_name[topic.name] = topic
+
+    @property
+    def sizes(self) -> dict[int, int]:
+        return {tid: t.size for tid, t in self.by_id.items()}
+
+    def __getitem__(self, name: str) -> Topic:
+        return self.by_name[name]
+
+    def __iter__(self):
+        return iter(self.by_id.values())
+
+    def __len__(self) -> int:
+        return len(self.by_id)
+
+
+# --- conversions between payload fields and stack messages ------------------------------------
+
+def _gyro_scale(robot: RobotConfig) -> float:
+    """Wire gyro units → rad/s."""
+    return math.pi / 180.0 if robot.gyro_units == "deg/s" else 1.0
+
+
+def _f32(values) -> np.ndarray:
+    return np.asarray(values, dtype=float)
+
+
+def _timestamp(v, robot):
+    return m.Timestamp(int(v["utime"]))
+
+
+def _timestamp_fields(msg, robot):
+    return {"utime": int(msg.utime)}
+
+
+def _pose(v, robot):
+    return Pose2D(float(v["x"]), float(v["y"]), float(v["theta"]), int(v["utime"]))
+
+
+def _pose_fields(msg, robot):
+    return {"utime": int(msg.utime), "x": msg.x, "y": msg.y, "theta": msg.theta}
+
+
+def _twist(v, robot):
+    return m.MotorCommand(int(v["utime"]), float(v["vx"]), float(v["wz"]))
+
+
+def _twist_fields(msg, robot):
+    return {"utime": int(msg.utime), "vx": msg.trans_v, "vy": 0.0, "wz": msg.angular_v}
+
+
+def _command(v, robot):
+    return m.MotorCommand(int(v["utime"]), float(v["trans_v"]), float(v["angular_v"]))
+
+
+def _command_fields(msg, robot):
+    return {"utime": int(msg.utime), "trans_v": msg.trans_v, "angular_v": msg.angular_v}
+
+
+def _quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> list[float]:
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy]
+
+
+def _imu(v, robot):
+    angles = v["angles_rpy"] if "angles_rpy" in v else v["tb"]
+    return m.Imu(int(v["utime"]), _f32(v["gyro"]) * _gyro_scale(robot), _f32(v["accel"]),
+                 _f32(angles))
+
+
+def _imu_fields_classic(msg, robot):
+    angles = [float(a) for a in msg.angles]
+    return {"utime": int(msg.utime), "gyro": list(np.asarray(msg.gyro) / _gyro_scale(robot)),
+            "accel": list(msg.accel), "mag": [0.0] * 3, "angles_rpy": angles,
+            "angles_quat": _quaternion_from_rpy(*angles), "temp": 0.0}
+
+
+def _imu_fields_legacy(msg, robot):
+    return {"utime": int(msg.utime), "gyro": list(np.asarray(msg.gyro) / _gyro_scale(robot)),
+            "accel": list(msg.accel), "mag": [0.0] * 3, "tb": [float(a) for a in msg.angles],
+            "temperature": 0.0}
+
+
+def _encoders_classic(v, robot):
+    return m.Encoders(int(v["utime"]), int(v["ticks"][0]), int(v["ticks"][1]),
+                      int(v["delta_ticks"][0]), int(v["delta_ticks"][1]), int(v["delta_time"]))
+
+
+def _encoders_classic_fields(msg, robot):
+    return {"utime": int(msg.utime), "ticks": [msg.left_ticks, msg.right_ticks, 0],
+            "delta_ticks": [msg.left_delta, msg.right_delta, 0], "delta_time": int(msg.delta_time)}
+
+
+def _encoders_legacy(v, robot):
+    return m.Encoders(int(v["utime"]), int(v["leftticks"]), int(v["rightticks"]),
+                      int(v["left_delta"]), int(v["right_delta"]), 0)
+
+
+def _encoders_legacy_fields(msg, robot):
+    return {"utime": int(msg.utime), "leftticks": msg.left_ticks, "rightticks": msg.right_ticks,
+            "left_delta": msg.left_delta, "right_delta": msg.right_delta}
+
+
+def _pwm(v, robot):
+    return m.WheelDuty(int(v["utime"]), float(v["pwm"][0]), float(v["pwm"][1]))
+
+
+def _pwm_fields(msg, robot):
+    return {"utime": int(msg.utime), "pwm": [msg.left, msg.right, 0.0]}
+
+
+def _wheel_vel(v, robot):
+    return m.WheelSpeeds(int(v["utime"]), float(v["velocity"][0]), float(v["velocity"][1]))
+
+
+def _wheel_vel_fields(msg, robot):
+    return {"utime": int(msg.utime), "velocity": [msg.left, msg.right, 0.0]}
+
+
+def _analog(v, robot):
+    return AnalogIn(int(v["utime"]), np.asarray(v["raw"], dtype=np.int16), _f32(v["volts"]))
+
+
+def _analog_fields(msg, robot):
+    return {"utime": int(msg.utime), "raw": [int(r) for r in msg.raw],
+            "volts": [float(x) for x in msg.volts]}
+
+
+_CONVERTERS: dict[str, tuple[Callable, Callable]] = {
+    "timestamp": (_timestamp, _timestamp_fields),
+    "pose2D": (_pose, _pose_fields),
+    "twist2D": (_twist, _twist_fields),
+    "motor_command": (_command, _command_fields),
+    "imu_classic": (_imu, _imu_fields_classic),
+    "imu_legacy": (_imu, _imu_fields_legacy),
+    "encoders_classic": (_encoders_classic, _encoders_classic_fields),
+    "encoders_legacy": (_encoders_legacy, _encoders_legacy_fields),
+    "motor_pwm": (_pwm, _pwm_fields),
+    "motor_vel": (_wheel_vel, _wheel_vel_fields),
+    "analog": (_analog, _analog_fields),
+}
+
+
+# --- the layouts ------------------------------------------------------------------------------
+
+# F23+ serial structs (serial_<lcm type>): int64 utime, float = f32.
+_TIMESTAMP = (("utime", "q", 1),)
+_POSE2D = (("utime", "q", 1), ("x", "f", 1), ("y", "f", 1), ("theta", "f", 1))
+_TWIST2D = (("utime", "q", 1), ("vx", "f", 1), ("vy", "f", 1), ("wz", "f", 1))
+_IMU = (("utime", "q", 1), ("gyro", "f", 3), ("accel", "f", 3), ("mag", "f", 3),
+        ("angles_rpy", "f", 3), ("angles_quat", "f", 4), ("temp", "f", 1))
+_ENCODERS = (("utime", "q", 1), ("ticks", "q", 3), ("delta_ticks", "i", 3), ("delta_time", "i", 1))
+_ANALOG = (("utime", "q", 1), ("raw", "h", 4), ("volts", "f", 4))
+_PWM = (("utime", "q", 1), ("pwm", "f", 3))
+_VEL = (("utime", "q", 1), ("velocity", "f", 3))
+
+CLASSIC = TopicTable("mbot-classic", [
+    Topic(201, "MBOT_TIMESYNC", "serial_timestamp_t", _TIMESTAMP, HOST, "timestamp", m.MBOT_TIMESYNC),
+    Topic(210, "MBOT_ODOMETRY", "serial_pose2D_t", _POSE2D, PICO, "pose2D", m.MBOT_ODOMETRY),
+    Topic(211, "MBOT_ODOMETRY_RESET", "serial_pose2D_t", _POSE2D, HOST, "pose2D", MBOT_ODOMETRY_RESET),
+    Topic(214, "MBOT_VEL_CMD", "serial_twist2D_t", _TWIST2D, HOST, "twist2D", m.MBOT_VEL_CMD),
+    Topic(220, "MBOT_IMU", "serial_mbot_imu_t", _IMU, PICO, "imu_classic", m.MBOT_IMU),
+    Topic(221, "MBOT_ENCODERS", "serial_mbot_encoders_t", _ENCODERS, PICO, "encoders_classic",
+          m.MBOT_ENCODERS),
+    Topic(222, "MBOT_ENCODERS_RESET", "serial_mbot_encoders_t", _ENCODERS, HOST, "encoders_classic",
+          MBOT_ENCODERS_RESET),
+    Topic(223, "MBOT_ANALOG_IN", "serial_mbot_analog_t", _ANALOG, PICO, "analog", MBOT_ANALOG_IN),
+    Topic(230, "MBOT_MOTOR_PWM_CMD", "serial_mbot_motor_pwm_t", _PWM, HOST, "motor_pwm",
+          m.MBOT_MOTOR_PWM_CMD),
+    Topic(231, "MBOT_MOTOR_VEL_CMD", "serial_mbot_motor_vel_t", _VEL, HOST, "motor_vel",
+          m.MBOT_MOTOR_VEL_CMD),
+    Topic(232, "MBOT_MOTOR_VEL", "serial_mbot_motor_vel_t", _VEL, PICO, "motor_vel", m.MBOT_MOTOR_VEL),
+    Topic(233, "MBOT_MOTOR_PWM", "serial_mbot_motor_pwm_t", _PWM, PICO, "motor_pwm", m.MBOT_MOTOR_PWM),
+    Topic(234, "MBOT_VEL", "serial_twist2D_t", _TWIST2D, PICO, "twist2D", m.MBOT_VEL),
+])
+
+# F22–W23 Pico firmware (mbot_messages.h / messages_mb.h): uint64 utime.
+_L_TIMESTAMP = (("utime", "Q", 1),)
+_L_ODOMETRY = (("utime", "Q", 1), ("x", "f", 1), ("y", "f", 1), ("theta", "f", 1))
+_L_IMU = (("utime", "Q", 1), ("gyro", "f", 3), ("accel", "f", 3), ("mag", "f", 3), ("tb", "f", 3),
+          ("temperature", "f", 1))
+_L_COMMAND = (("utime", "Q", 1), ("trans_v", "f", 1), ("angular_v", "f", 1))
+_L_ENCODER = (("utime", "Q", 1), ("leftticks", "q", 1), ("rightticks", "q", 1),
+              ("left_delta", "h", 1), ("right_delta", "h", 1))
+_L_PIDS = tuple((f"{part}_{gain}", "f", 1)
+                for part in ("motor_a", "motor_b", "motor_c", "bf_trans", "bf_rot")
+                for gain in ("kp", "ki", "kd", "Tf"))
+
+LEGACY = TopicTable("pico-legacy", [
+    Topic(201, "MBOT_TIMESYNC", "timestamp_t", _L_TIMESTAMP, HOST, "timestamp", m.MBOT_TIMESYNC),
+    Topic(202, "MBOT_PIDS", "mbot_pid_gains_t", _L_PIDS, HOST, "pids"),
+    Topic(210, "ODOMETRY", "odometry_t", _L_ODOMETRY, PICO, "pose2D", m.MBOT_ODOMETRY),
+    Topic(211, "RESET_ODOMETRY", "odometry_t", _L_ODOMETRY, HOST, "pose2D", MBOT_ODOMETRY_RESET),
+    Topic(220, "MBOT_IMU", "mbot_imu_t", _L_IMU, PICO, "imu_legacy", m.MBOT_IMU),
+    Topic(230, "MBOT_MOTOR_COMMAND", "mbot_motor_command_t", _L_COMMAND, HOST, "motor_command",
+          m.MBOT_MOTOR_COMMAND),
+    Topic(240, "MBOT_ENCODERS", "mbot_encoder_t", _L_ENCODER, PICO, "encoders_legacy",
+          m.MBOT_ENCODERS),
+    Topic(242, "RESET_ENCODERS", "mbot_encoder_t", _L_ENCODER, HOST, "encoders_legacy",
+          MBOT_ENCODERS_RESET),
+])
+
+
+def table(legacy: bool = False) -> TopicTable:
+    return LEGACY if legacy else CLASSIC
+
+
+@dataclass(frozen=True, slots=True)
+class WireMessage:
+    """A decoded frame: topic id, topic name and the struct's fields (arrays as lists)."""
+
+    topic: int
+    name: str
+    fields: dict[str, Any]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"topic": self.topic, "name": self.name, **self.fields}
+
+
+def decode_frames(frames, topics: TopicTable) -> list[WireMessage]:
+    """Unpack decoder frames of known topics (the decoder has already checked sizes)."""
+    out = []
+    for frame in frames:
+        topic = topics.by_id.get(frame.topic)
+        if topic is not None and len(frame.payload) == topic.size:
+            out.append(WireMessage(topic.id, topic.name, topic.unpack(frame.payload)))
+    return out
+
+
+class MessageDecoder:
+    """Bytes in, `WireMessage` out: the frame decoder with this table's topic sizes.
+
+    ``errors`` counts every kind of wire problem (`mbot_lab.link.frames.ERROR_KINDS`).
+    """
+
+    def __init__(self, topics: TopicTable, *, max_payload: int = 512) -> None:
+        from mbot_lab.link.frames import FrameDecoder
+
+        self.topics = topics
+        self.decoder = FrameDecoder(topics.sizes, max_payload=max_payload)
+
+    def feed(self, chunk: bytes) -> list[WireMessage]:
+        return decode_frames(self.decoder.feed(chunk), self.topics)
+
+    @property
+    def errors(self):
+        return self.decoder.errors
+
+    def reset(self) -> None:
+        self.decoder.reset()
+
+
+def encode_message(topic: Topic, fields: Mapping[str, Any]) -> bytes:
+    """The frame carrying `fields` on `topic`."""
+    from mbot_lab.link.frames import encode_frame
+
+    return encode_frame(topic.id, topic.pack(fields))

@@ -1,0 +1,76 @@
+"""The MBot's DC motors: duty → wheel speed with a dead band, saturation, lag and mismatch.
+
+Steady state, for a duty d ∈ [−1, 1] (per wheel and direction of rotation):
+
+    v_ss(d) = 0                                              |d| < d_0   (static friction holds)
+            = sign(d) · min(k · (|d| − d_off), v_max)         otherwise
+
+with d_0 = d_off + v_min/k, so the slowest steady speed is v_min (the report's 0.065 m/s) and the
+fastest v_max (≈ 0.662 m/s, reached just below full duty). The wheel follows v_ss through a
+first-order lag of time constant τ:
+
+    v ← v + (v_ss − v) · (1 − exp(−Δt/τ))
+
+Speeds here are wheel *surface* speeds for the robot description's nominal radius [m/s]; the
+motor turns the wheel at ω = v / r_nominal [rad/s]. The default pair differs left to right (gain,
+dead band, top speed, lag) like two real motors of one robot, which is what calibration and the
+wheel-speed PID are there to absorb.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["MotorParams", "MotorPair", "Motor"]
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """One motor. k [m/s per unit duty], d_off [duty], v_min, v_max [m/s], tau [s]."""
+
+    k_forward: float = 0.744
+    k_backward: float = 0.744
+    d_off: float = 0.06
+    v_min: float = 0.065
+    v_max: float = 0.662
+    tau: float = 0.05
+
+    def steady_speed(self, duty: float) -> float:
+        """v_ss(d) [m/s] (see the module docstring)."""
+        magnitude = abs(duty)
+        k = self.k_forward if duty >= 0 else self.k_backward
+        if magnitude < self.d_off + self.v_min / k:
+            return 0.0
+        return math.copysign(min(k * (magnitude - self.d_off), self.v_max), duty)
+
+
+@dataclass(frozen=True)
+class MotorPair:
+    """The two motors of one robot; the default pair is mismatched on purpose."""
+
+    left: MotorParams = field(default_factory=lambda: MotorParams(
+        k_forward=0.744, k_backward=0.730, d_off=0.060, v_max=0.662, tau=0.050))
+    right: MotorParams = field(default_factory=lambda: MotorParams(
+        k_forward=0.712, k_backward=0.721, d_off=0.070, v_max=0.648, tau=0.060))
+
+    def scaled(self, left_gain: float, right_gain: float) -> "MotorPair":
+        """This pair with each motor's gains multiplied (a robot-to-robot spread)."""
+        def scale(p: MotorParams, g: float) -> MotorParams:
+            return MotorParams(p.k_forward * g, p.k_backward * g, p.d_off, p.v_min, p.v_max, p.tau)
+        return MotorPair(scale(self.left, left_gain), scale(self.right, right_gain))
+
+
+class Motor:
+    """The state of one motor: the duty it is driven with and its current surface speed."""
+
+    def __init__(self, params: MotorParams):
+        self.params = params
+        self.duty = 0.0
+        self.speed = 0.0  # [m/s]
+
+    def step(self, dt: float) -> float:
+        """Advance the first-order lag by `dt` [s]; returns the new speed [m/s]."""
+        target = self.params.steady_speed(self.duty)
+        self.speed += (target - self.speed) * (1.0 - math.exp(-dt / self.params.tau))
+        return self.speed

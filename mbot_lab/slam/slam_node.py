@@ -1,0 +1,281 @@
+"""The SLAM node: mapping, action-only, localization or full SLAM on the bus (report II.B).
+
+Modes (the BotLab ``slam`` program's):
+
+* ``mapping`` — poses come from a channel (SLAM_POSE by default, e.g. a log's own SLAM); the node
+  builds the map from them and republishes them, interpolated at each scan, as its SLAM_POSE.
+* ``action`` — the particle filter with the action model only (no sensor model); maps with it.
+* ``localization`` — the particle filter on a given map; the map is not changed.
+* ``slam`` — the particle filter on the map it builds from its own estimates.
+
+Wiring::
+
+    bus = Bus()
+    node = SlamNode(SlamConfig(mode="slam"), robot=preset("botlab-w18"))
+    node.attach(bus)          # subscribes LIDAR and the odometry (and pose) channels
+    ...                       # a source publishes on the bus
+    node.flush()              # process the scans still waiting for odometry
+
+Each scan is processed once odometry (or the pose channel) has passed its utime, so the pose at
+the scan is interpolated, never extrapolated. Outputs: SLAM_POSE (Pose2D at the scan's utime),
+SLAM_PARTICLES (every scan, filter modes), SLAM_MAP (every ``map_every`` scans and at flush).
+Components come from a `mbot_lab.components.Registry` (default: the reference implementations).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mbot_lab import messages as m
+from mbot_lab.bus import Bus
+from mbot_lab.components import REFERENCE, Registry
+from mbot_lab.config import RobotConfig, preset
+from mbot_lab.geometry import Pose2D, wrap_angle
+from mbot_lab.slam.moving_scan import interpolate_pose, to_local
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+__all__ = ["MODES", "SlamConfig", "SlamNode", "PoseBuffer", "EncoderOdometry"]
+
+MODES = ("mapping", "action", "localization", "slam")
+
+
+@dataclass
+class SlamConfig:
+    """mode: one of MODES; particles, seed; pose_channel: the poses of ``mapping`` mode;
+    odometry_channel: ODOMETRY (poses) or MBOT_ENCODERS (ticks, integrated here); start: (3,)
+    known start pose or "uniform" (localization over the map's free space); init_std: spread of
+    the particles around a known start; map_size_m / meters_per_cell: the new map of mapping modes;
+    map_every: publish SLAM_MAP every k scans; action / sensor / mapping: the components' parameter
+    dataclasses (None: their defaults)."""
+
+    mode: str = "slam"
+    particles: int = 1000
+    seed: int = 0
+    pose_channel: str = m.SLAM_POSE
+    odometry_channel: str = m.ODOMETRY
+    start: Any = (0.0, 0.0, 0.0)
+    init_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    map_size_m: float = 10.0
+    meters_per_cell: float = 0.05
+    map_every: int = 5
+    publish_particles: bool = True
+    action: Any = None
+    sensor: Any = None
+    mapping: Any = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"unknown SLAM mode {self.mode!r}; modes: {', '.join(MODES)}")
+
+
+class PoseBuffer:
+    """Time-stamped poses (arriving in utime order) and their interpolation (θ wrapped)."""
+
+    def __init__(self) -> None:
+        self.utimes: list[int] = []
+        self.poses: list[tuple[float, float, float]] = []
+
+    def add(self, utime: int, pose) -> None:
+        if self.utimes and utime < self.utimes[-1]:
+            return  # out of order: keep the buffer monotonic
+        self.utimes.append(int(utime))
+        self.poses.append((float(pose[0]), float(pose[1]), float(pose[2])))
+
+    @property
+    def last_utime(self) -> int | None:
+        return self.utimes[-1] if self.utimes else None
+
+    def at(self, utime: int) -> np.ndarray | None:
+        """(3,) pose at `utime`, None before the first pose; clamped to the last pose after it."""
+        if not self.utimes or utime < self.utimes[0]:
+            return None
+        i = bisect.bisect_right(self.utimes, utime)
+        if i >= len(self.utimes):
+            return np.array(self.poses[-1])
+        t0, t1 = self.utimes[i - 1], self.utimes[i]
+        return interpolate_pose([utime], t0, self.poses[i - 1], t1, self.poses[i])[0]
+
+
+class EncoderOdometry:
+    """Dead reckoning from wheel ticks for logs without ODOMETRY (report eqs. 1–7, midpoint heading)."""
+
+    def __init__(self, robot: RobotConfig):
+        self.robot = robot
+        self.pose = np.zeros(3)
+
+    def update(self, enc: m.Encoders) -> np.ndarray:
+        r = self.robot
+        dl = r.encoder_polarity_left * enc.left_delta * 2 * math.pi * r.wheel_radius_left / r.ticks_per_wheel_rev
+        dr = r.encoder_polarity_right * enc.right_delta * 2 * math.pi * r.wheel_radius_right / r.ticks_per_wheel_rev
+        dd, dtheta = (dl + dr) / 2.0, (dr - dl) / r.wheelbase
+        heading = self.pose[2] + dtheta / 2.0
+        self.pose = np.array([self.pose[0] + dd * math.cos(heading), self.pose[1] + dd * math.sin(heading),
+                              wrap_angle(self.pose[2] + dtheta)])
+        return self.pose
+
+
+class SlamNode:
+    """Mapping / MCL / SLAM on a bus. See the module docstring for the modes and channels.
+
+    Args:
+        config: SlamConfig.
+        robot: the robot (its lidar's angle_sign, min/max range and rate matter here).
+        registry: where the components come from (default: the reference implementations).
+        grid: the map — required for ``localization``; the starting map otherwise (default empty).
+    """
+
+    def __init__(self, config: SlamConfig = SlamConfig(), robot: RobotConfig | None = None,
+                 registry: Registry = REFERENCE, grid: OccupancyGrid | None = None):
+        self.config = config
+        self.robot = robot or preset("mbot-classic")
+        self.mapping = registry.load("slam.mapping")
+        self.sensor_model = registry.load("slam.sensor_model")
+        pf = registry.load("slam.particle_filter")
+        if config.mode == "localization" and grid is None:
+            raise ValueError("localization mode needs a map")
+        if grid is None:
+            grid = OccupancyGrid.empty(config.map_size_m, config.map_size_m, config.meters_per_cell)
+        self.grid = grid
+        self.mapping_params = config.mapping or self.mapping.MappingParams()
+        self.rng = np.random.default_rng(config.seed)
+        self.filter = None
+        if config.mode != "mapping":
+            params = pf.FilterParams(particles=config.particles, init_std=tuple(config.init_std),
+                                     action=config.action, sensor=config.sensor)
+            self.filter = pf.ParticleFilter(registry.load("slam.action_model"), self.sensor_model,
+                                            registry.load("slam.resampling"), params, self.rng)
+            if isinstance(config.start, str) and config.start == "uniform":
+                self.filter.initialize_uniform(self.grid)
+            else:
+                self.filter.initialize_at(np.asarray(config.start, dtype=float))
+        self.bus: Bus | None = None
+        self.odometry = PoseBuffer()
+        self.poses_in = PoseBuffer()
+        self._encoders = EncoderOdometry(self.robot)
+        self._pending: list[m.LidarScan] = []
+        self._prev: tuple[int, np.ndarray, np.ndarray] | None = None  # (utime, odometry, pose)
+        self._map_version = 0
+        self._field_version = -1
+        self._field = None
+        self.trajectory: list[tuple[int, float, float, float]] = []
+        self.scans = 0
+
+    # -- wiring -----------------------------------------------------------------------------------
+
+    def attach(self, bus: Bus) -> None:
+        self.bus = bus
+        bus.subscribe(m.LIDAR, self.on_scan)
+        if self.config.odometry_channel == m.MBOT_ENCODERS:
+            bus.subscribe(m.MBOT_ENCODERS, self.on_encoders)
+        else:
+            bus.subscribe(self.config.odometry_channel, self.on_odometry)
+        if self.config.mode == "mapping":
+            bus.subscribe(self.config.pose_channel, self.on_pose)
+
+    def _publish(self, channel: str, message) -> None:
+        if self.bus is not None:
+            self.bus.publish(channel, message)
+
+    # -- inputs -----------------------------------------------------------------------------------
+
+    def on_scan(self, scan: m.LidarScan) -> None:
+        self._pending.append(scan)
+        self._drain(final=False)
+
+    def on_odometry(self, pose: Pose2D) -> None:
+        self.odometry.add(pose.utime, (pose.x, pose.y, pose.theta))
+        self._drain(final=False)
+
+    def on_encoders(self, enc: m.Encoders) -> None:
+        self.odometry.add(enc.utime, self._encoders.update(enc))
+        self._drain(final=False)
+
+    def on_pose(self, pose: Pose2D) -> None:
+        self.poses_in.add(pose.utime, (pose.x, pose.y, pose.theta))
+        self._drain(final=False)
+
+    def flush(self) -> None:
+        """Process every scan still waiting and publish the final map."""
+        self._drain(final=True)
+        self._publish(m.SLAM_MAP, self.grid.copy())
+
+    def _ready_until(self) -> int | None:
+        source = self.poses_in if self.config.mode == "mapping" else self.odometry
+        return source.last_utime
+
+    def _drain(self, final: bool) -> None:
+        while self._pending:
+            until = self._ready_until()
+            scan = self._pending[0]
+            if not final and (until is None or until < scan.utime):
+                return
+            self._pending.pop(0)
+            self.process(scan)
+
+    # -- one scan ---------------------------------------------------------------------------------
+
+    def _beams(self, scan, prev_utime, prev_pose, pose):
+        lidar = self.robot.lidar
+        period = None if prev_utime is None else float(scan.utime - prev_utime)
+        if period is None or period <= 0 or period > 3.0e6 / lidar.rate_hz:
+            period = 1.0e6 / lidar.rate_hz
+        return self.mapping.moving_scan(scan, prev_pose, scan.utime - int(period), pose,
+                                        angle_sign=lidar.angle_sign, min_range=lidar.min_range,
+                                        max_range=lidar.max_range, period_us=period)
+
+    def _score_field(self):
+        if self._field_version != self._map_version or self._field is None:
+            self._field = self.sensor_model.build_field(self.grid, self.filter.sensor_params)
+            self._field_version = self._map_version
+        return self._field
+
+    def process(self, scan: m.LidarScan) -> None:
+        """Estimate the pose at this scan, update the map (modes that map) and publish."""
+        mode = self.config.mode
+        if mode == "mapping":
+            pose = self.poses_in.at(scan.utime)
+            if pose is None:
+                return  # no pose yet (the log's SLAM starts late)
+            odometry = pose
+        else:
+            odometry = self.odometry.at(scan.utime)
+            if odometry is None:
+                return
+        prev = self._prev
+        if mode != "mapping":
+            if prev is None:
+                pose = self.filter.pose.copy()
+            else:
+                endpoints = None
+                if mode in ("localization", "slam"):
+                    beams = self._beams(scan, prev[0], prev[1], odometry)
+                    endpoints = to_local(beams, odometry)[1]
+                pose = np.array(self.filter.update(prev[1], odometry, endpoints,
+                                                   self._score_field() if endpoints is not None else None))
+        if mode != "localization":
+            if prev is None:
+                beams = self._beams(scan, None, pose, pose)
+            else:
+                beams = self._beams(scan, prev[0], prev[2], pose)
+            self.mapping.update_map(self.grid, beams, self.mapping_params)
+            self.grid.utime = scan.utime
+            self._map_version += 1
+        self._prev = (scan.utime, np.asarray(odometry, dtype=float), np.asarray(pose, dtype=float))
+        self.scans += 1
+        self.trajectory.append((int(scan.utime), float(pose[0]), float(pose[1]), float(pose[2])))
+        self._publish(m.SLAM_POSE, Pose2D.from_array(pose, scan.utime))
+        if self.filter is not None and self.config.publish_particles:
+            self._publish(m.SLAM_PARTICLES, m.Particles(scan.utime, self.filter.particles,
+                                                        self.filter.weights, self.filter.parents))
+        if mode != "localization" and self.config.map_every > 0 and self.scans % self.config.map_every == 0:
+            self._publish(m.SLAM_MAP, self.grid.copy())
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(K, 4) [utime, x, y, θ] of every processed scan."""
+        return np.array(self.trajectory, dtype=float).reshape(-1, 4)

@@ -1,0 +1,78 @@
+"""The side panel: poses and their error, velocities, source, SLAM mode, task, message rates."""
+
+from __future__ import annotations
+
+import math
+
+from rich.console import Group
+from rich.table import Table
+from rich.text import Text
+from textual.reactive import reactive
+from textual.widgets import Static
+
+from tui.runtime import Snapshot
+
+RATE_NAMES = {"LIDAR": "lidar", "MBOT_ENCODERS": "enc", "ODOMETRY": "odom", "MBOT_IMU": "imu",
+              "SLAM_POSE": "slam", "TRUE_POSE": "truth"}
+
+
+def _pose_row(table: Table, label: str, pose, style: str) -> None:
+    if pose is None:
+        table.add_row(Text(label, style=style), "–", "–", "–")
+    else:
+        table.add_row(Text(label, style=style), f"{pose.x:7.3f}", f"{pose.y:7.3f}",
+                      f"{math.degrees(pose.theta):6.1f}°")
+
+
+class PosePanel(Static):
+    """x, y, θ of odometry, SLAM and truth with the current error, velocities, source and task."""
+
+    DEFAULT_CSS = """
+    PosePanel {
+        height: auto;
+        padding: 0 1;
+    }
+    """
+
+    snapshot: reactive[Snapshot | None] = reactive(None, layout=True)
+    """The stack's state to show."""
+
+    def render(self) -> Group:
+        snap = self.snapshot or Snapshot()
+        state = "ended" if snap.ended else ("paused" if snap.paused else f"{snap.speed:g}×")
+        progress = "" if snap.progress is None else f"  {100 * snap.progress:3.0f}%"
+        head = Text.assemble((snap.source, "bold"), f"  {snap.elapsed_s:.1f} s  {state}{progress}",
+                             overflow="ellipsis", no_wrap=True)
+        task = Text.assemble(("slam ", "bold"), snap.mode, ("  task ", "bold"), (snap.task, "yellow"))
+        lines = [head, task]
+        if snap.task_reason:
+            lines.append(Text(snap.task_reason, style="dim", overflow="ellipsis", no_wrap=True))
+        table = Table.grid(padding=(0, 1))
+        table.add_column(width=6)
+        table.add_column(justify="right")
+        table.add_column(justify="right")
+        table.add_column(justify="right")
+        table.add_row("", Text("x [m]", style="dim"), Text("y [m]", style="dim"), Text("θ", style="dim"))
+        _pose_row(table, "odom", snap.odometry, "#ffd700")
+        _pose_row(table, "slam", snap.slam, "#00ffff")
+        _pose_row(table, "truth", snap.truth, "#ff00ff")
+        if snap.slam is not None and snap.truth is not None:
+            err = math.hypot(snap.slam.x - snap.truth.x, snap.slam.y - snap.truth.y)
+            dth = math.degrees(math.remainder(snap.slam.theta - snap.truth.theta, math.tau))
+            table.add_row(Text("error", style="bold"), f"{err:7.3f}", "", f"{dth:6.1f}°")
+        cmd = snap.command
+        table.add_row(Text("cmd", style="bold"),
+                      "–" if cmd is None else f"{cmd.trans_v:5.2f} m/s",
+                      "" if cmd is None else f"{cmd.angular_v:5.2f} r/s", "")
+        meas = snap.measured
+        table.add_row(Text("meas", style="bold"),
+                      "–" if meas is None else f"{meas[0]:5.2f} m/s",
+                      "" if meas is None else f"{meas[1]:5.2f} r/s", "")
+        lines.append(table)
+        rates = "  ".join(f"{RATE_NAMES[c]} {snap.rates[c]:.0f}" for c in RATE_NAMES if c in snap.rates)
+        lines.append(Text.assemble(("Hz ", "bold"), rates))
+        if snap.students:
+            lines.append(Text.assemble(("yours ", "bold"), (", ".join(snap.students), "green")))
+        if snap.recording:
+            lines.append(Text.assemble(("rec ", "bold red"), snap.recording))
+        return Group(*lines)
