@@ -29,6 +29,8 @@ class LidarConfig:
 
     angle_sign: +1 when a beam at sensor angle θ points at robot heading + θ (the simulator and the
     current RPLidar driver), −1 when it points at heading − θ (the W18 Scanse Sweep logs).
+    latency_s: how long after the end of its revolution a scan is stamped (the W18 Sweep logs:
+    ~0.1 s, estimated by replaying them against their motion capture and staff SLAM).
     """
 
     model: str = "rplidar-a1"
@@ -39,6 +41,7 @@ class LidarConfig:
     range_noise_std: float = 0.01  # [m]
     dropout: float = 0.01         # probability that a beam returns nothing
     angle_sign: int = 1
+    latency_s: float = 0.0        # [s] from the end of a revolution to the scan's utime stamp
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,7 @@ PRESETS: dict[str, RobotConfig] = {
         name="botlab-w18", wheel_radius_left=0.04, wheel_radius_right=0.04, wheelbase=0.15,
         encoder_cpr=48, gear_ratio=34.0, max_wheel_speed=0.8, control_rate_hz=20.0,
         lidar=LidarConfig(model="scanse-sweep", rate_hz=4.9, beams=209, min_range=0.1,
-                          max_range=8.19, angle_sign=-1),
+                          max_range=8.19, angle_sign=-1, latency_s=0.1),
     ),
 }
 

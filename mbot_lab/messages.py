@@ -26,6 +26,7 @@ SLAM_MAP = "SLAM_MAP"
 SLAM_PARTICLES = "SLAM_PARTICLES"
 CONTROLLER_PATH = "CONTROLLER_PATH"
 TRUE_POSE = "TRUE_POSE"
+EXPLORATION_STATUS = "EXPLORATION_STATUS"  # mbot-lab's own: ExplorationStatus, for the UI
 # Channels of the MBot Classic firmware (F23+) that have no BotLab-era name.
 MBOT_ODOMETRY = "MBOT_ODOMETRY"
 MBOT_VEL = "MBOT_VEL"
@@ -134,7 +135,26 @@ class RobotPath:
         return int(self.poses.shape[0])
 
 
+@dataclass(frozen=True, slots=True)
+class ExplorationStatus:
+    """What the explorer is doing (EXPLORATION_STATUS), for the UI.
+
+    state: "waiting", "exploring", "returning_home", "completed" or "failed"; reason: a sentence
+    saying why (e.g. "the frontier is gone"); frontiers: frontiers on the map; unreachable: of
+    those, how many had no reachable goal; target: (x, y) [m] of the current goal or None;
+    plans: paths planned so far.
+    """
+
+    utime: int
+    state: str
+    reason: str
+    frontiers: int = 0
+    unreachable: int = 0
+    target: tuple[float, float] | None = None
+    plans: int = 0
+
+
 __all__ = [
     "Pose2D", "LidarScan", "Encoders", "Imu", "MotorCommand", "WheelDuty", "WheelSpeeds",
-    "Timestamp", "Particles", "RobotPath",
+    "Timestamp", "Particles", "RobotPath", "ExplorationStatus",
 ]

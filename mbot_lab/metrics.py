@@ -144,6 +144,7 @@ def score_trajectory(estimate: np.ndarray, truth: np.ndarray, *, max_offset_s: f
         return TrajectoryScore(raw, raw, 0.0, (0.0, 0.0, 0.0), int(inside.sum()))
     best = None
     offsets = np.arange(-max_offset_s, max_offset_s + step_s / 2, step_s)
+    offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]  # ties go to the smallest |τ|
     for offset in offsets:
         result = _aligned_at(estimate, truth, offset * 1e6)
         if result is not None and (best is None or result[0].position < best[1][0].position):

@@ -14,7 +14,7 @@ DESCRIPTIONS = {
     "teleop(0, 1)": "turn left faster (← or a)",
     "teleop(0, -1)": "turn right faster (→ or d)",
     "halt": "stop the robot and cancel the path, square or exploration",
-    "goal_mode": "then click on the map: plan there with A* and drive",
+    "goal_mode": "set a goal: then click on the map to plan there with A* and drive",
     "explore": "start or stop frontier exploration (returns home when done)",
     "square": "drive the 1 m square with the motion controller",
     "cycle_mode": "SLAM mode: slam → localization → mapping → action",
@@ -44,6 +44,8 @@ class HelpScreen(ModalScreen):
     def __init__(self, bindings: list[Binding]):
         super().__init__()
         self.bindings_shown = bindings
+        self.rows: list[tuple[str, str]] = []
+        """(key, what it does) as shown."""
 
     def compose(self) -> ComposeResult:
         table = Table.grid(padding=(0, 2))
@@ -56,7 +58,8 @@ class HelpScreen(ModalScreen):
                 continue
             seen.add(text)
             key = binding.key_display or binding.key.split(",")[0]
-            table.add_row(key.replace("_", " "), text)
+            self.rows.append((key.replace("_", " "), text))
+            table.add_row(*self.rows[-1])
         yield Static(table)
 
     def on_key(self, event) -> None:

@@ -43,7 +43,7 @@ GLYPHS = {
     "odometry": ("→↗↑↖←↙↓↘", ">/^\\</v\\", "#ffd700"),
 }
 GOAL_GLYPH = ("✕", "X", "#00ff00")
-ZOOM_LEVELS = (0.0125, 0.025, 0.05, 0.1, 0.2, 0.4)  # metres per pixel
+ZOOM_LEVELS = (0.0125, 0.025, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3, 0.4, 0.6)  # metres per pixel
 
 
 @dataclass
@@ -279,7 +279,7 @@ class MapView(Widget, can_focus=True):
     }
     """
 
-    zoom: reactive[int] = reactive(3, init=False)
+    zoom: reactive[int] = reactive(4, init=False)
     """Index into ZOOM_LEVELS (metres per pixel)."""
     follow: reactive[bool] = reactive(True, init=False)
     """Keep the robot in view (re-centres when it nears the edge, not every frame)."""
@@ -320,17 +320,27 @@ class MapView(Widget, can_focus=True):
         self.follow = True
         self._redraw(full=True)
 
-    def fit_grid(self) -> None:
-        """Zoom so that the whole grid fits, centred."""
+    def fit_grid(self, margin: float = 0.5, min_extent: float = 3.0) -> None:
+        """Zoom and centre on the part of the grid that is known (all of it if none is)."""
         grid = self.scene.grid
         if grid is None or self.size.width == 0:
             return
-        x0, x1, y0, y1 = grid.extent
+        known = np.argwhere(grid.cells != 0)
+        if len(known):
+            (y0, x0), (y1, x1) = known.min(axis=0), known.max(axis=0) + 1
+            x0, x1 = grid.origin_x + x0 * grid.meters_per_cell, grid.origin_x + x1 * grid.meters_per_cell
+            y0, y1 = grid.origin_y + y0 * grid.meters_per_cell, grid.origin_y + y1 * grid.meters_per_cell
+        else:
+            x0, x1, y0, y1 = grid.extent
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        half_w = max(x1 - x0 + 2 * margin, min_extent) / 2
+        half_h = max(y1 - y0 + 2 * margin, min_extent) / 2
         rows = self.size.height * (1 if self.renderer.ascii else 2)
         y_scale = 2 if self.renderer.ascii else 1
-        need = max((x1 - x0) / self.size.width, (y1 - y0) / (rows * y_scale))
+        need = max(2 * half_w / self.size.width, 2 * half_h / (rows * y_scale))
         self.zoom = next((i for i, z in enumerate(ZOOM_LEVELS) if z >= need), len(ZOOM_LEVELS) - 1)
-        self.view.center_x, self.view.center_y = (x0 + x1) / 2, (y0 + y1) / 2
+        self.view.center_x, self.view.center_y = cx, cy
+        self._redraw(full=True)
 
     def pan(self, dx_px: int, dy_px: int) -> None:
         self.follow = False

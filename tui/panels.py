@@ -7,8 +7,10 @@ import math
 from rich.console import Group
 from rich.table import Table
 from rich.text import Text
+from textual.geometry import Region, Size
 from textual.reactive import reactive
-from textual.widgets import Static
+from textual.strip import Strip
+from textual.widget import Widget
 
 from tui.runtime import Snapshot
 
@@ -24,7 +26,48 @@ def _pose_row(table: Table, label: str, pose, style: str) -> None:
                       f"{math.degrees(pose.theta):6.1f}°")
 
 
-class PosePanel(Static):
+class LineDiffWidget(Widget):
+    """Shows a Rich renderable, repainting only the lines that changed since the last one.
+
+    Over SSH every repainted line costs bytes; a panel of numbers changes a few lines per frame.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self._lines: list[Strip] = []
+
+    def content(self):
+        """The renderable to show (override)."""
+        raise NotImplementedError
+
+    def update_lines(self) -> None:
+        width = self.size.width
+        if width <= 0:
+            return
+        console = self.app.console
+        options = console.options.update_width(width)
+        rendered = console.render_lines(self.content(), options, style=self.rich_style, pad=True)
+        lines = [Strip(line, width) for line in rendered]
+        old, self._lines = self._lines, lines
+        if len(old) != len(lines):
+            self.refresh(layout=True)
+            return
+        for y, (a, b) in enumerate(zip(old, lines)):
+            if a._segments != b._segments:
+                self.refresh(Region(0, y, width, 1))
+
+    def render_line(self, y: int) -> Strip:
+        return self._lines[y] if y < len(self._lines) else Strip.blank(self.size.width, self.rich_style)
+
+    def get_content_height(self, container: Size, viewport: Size, width: int) -> int:
+        return max(1, len(self._lines))
+
+    def on_resize(self) -> None:
+        self._lines = []
+        self.update_lines()
+
+
+class PosePanel(LineDiffWidget):
     """x, y, θ of odometry, SLAM and truth with the current error, velocities, source and task."""
 
     DEFAULT_CSS = """
@@ -34,15 +77,18 @@ class PosePanel(Static):
     }
     """
 
-    snapshot: reactive[Snapshot | None] = reactive(None, layout=True)
+    snapshot: reactive[Snapshot | None] = reactive(None, repaint=False)
     """The stack's state to show."""
 
-    def render(self) -> Group:
+    def watch_snapshot(self) -> None:
+        self.update_lines()
+
+    def content(self) -> Group:
         snap = self.snapshot or Snapshot()
         state = "ended" if snap.ended else ("paused" if snap.paused else f"{snap.speed:g}×")
         progress = "" if snap.progress is None else f"  {100 * snap.progress:3.0f}%"
-        head = Text.assemble((snap.source, "bold"), f"  {snap.elapsed_s:.1f} s  {state}{progress}",
-                             overflow="ellipsis", no_wrap=True)
+        head = Text.assemble((f"{snap.elapsed_s:6.1f} s ", "bold"), f"{state}{progress}  ",
+                             snap.source, overflow="ellipsis", no_wrap=True)
         task = Text.assemble(("slam ", "bold"), snap.mode, ("  task ", "bold"), (snap.task, "yellow"))
         lines = [head, task]
         if snap.task_reason:

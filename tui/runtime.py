@@ -75,6 +75,8 @@ class StackRunner:
     Args:
         source: a `mbot_lab.sources.Source`.
         stack: a `mbot_lab.stack.Stack` wired to the same bus (teleop, goals, tasks, modes).
+        truth_channel: the pose the SLAM estimate is compared with (TRUE_POSE in the simulator,
+            the log's own SLAM_POSE in a replay, whose motion capture lives in another frame).
         bus: the bus both are attached to.
         robot: the RobotConfig (wheel geometry for the measured velocities).
         speed: simulated or replayed seconds per wall second.
@@ -82,12 +84,14 @@ class StackRunner:
     """
 
     def __init__(self, source, stack, bus, robot, *, speed: float = 1.0,
-                 record_dir: str | Path = ".", students: tuple[str, ...] = ()):
+                 record_dir: str | Path = ".", students: tuple[str, ...] = (),
+                 truth_channel: str = m.TRUE_POSE):
         self.source, self.stack, self.bus, self.robot = source, stack, bus, robot
         self.speed = speed
         self.paused = False
         self.record_dir = Path(record_dir)
         self.students = students
+        self.truth_channel = truth_channel
         self.snapshot = Snapshot(source=source.name)
         self.events: deque[Event] = deque(maxlen=500)
         self._event_seq = 0
@@ -221,7 +225,7 @@ class StackRunner:
         elif channel == m.MBOT_ENCODERS:
             self._measure(message)
         elif channel == m.SLAM_POSE:
-            truth = self._latest.get(m.TRUE_POSE)
+            truth = self._latest.get(self.truth_channel)
             if truth is not None:
                 err = math.hypot(message.x - truth.x, message.y - truth.y)
                 self._append("pose error [m]", utime, err)
@@ -277,7 +281,7 @@ class StackRunner:
             source=self.source.name, paused=self.paused, speed=self.speed,
             ended=self._ended, mode=stack.mode,
             slam=latest.get(m.SLAM_POSE), odometry=latest.get(m.ODOMETRY),
-            truth=latest.get(m.TRUE_POSE), grid=latest.get(m.SLAM_MAP) or stack.display_map,
+            truth=latest.get(self.truth_channel), grid=latest.get(m.SLAM_MAP) or stack.display_map,
             grid_version=self._grid_version,
             particles=None if particles is None else particles.poses[:, :2].copy(),
             path=None if path is None or len(path) < 2 else path.poses.copy(),

@@ -8,7 +8,8 @@
   `plan_cells` and by tcod's Pathfinder on a CustomGraph, networkx.astar_path and a plain heapq A*,
   all with the same semantics (8-connected, octile, no corner cutting). Every planner gets its
   per-grid preparation done once before timing (our precomputed index, tcod's graph, networkx's
-  graph); those times are reported apart as ``setup_ms``. Per planner: the median time over the
+  graph); those times are reported apart as ``setup_ms``, and ``cold_median_found_ms`` adds them to
+  every query (a new map for every plan). Per planner: the median time over the
   cases with a path and over the cases without, per-grid medians, the failed-case times, and the
   ratios to ours. Peers that are not installed (``pip install mbot-lab[bench]``) are skipped.
 """
@@ -326,8 +327,11 @@ def peer_benchmark(folder: Path, astar, repeats: int = 7, slow_repeats: int = 1)
                         and lengths["ours"][k] is not None else
                         (0.0 if lengths[name][k] is lengths["ours"][k] else math.inf))
                        for k in lengths["ours"])
+        # "cold": as if every query came with a new map, so paying the per-grid preparation too.
+        cold = [setup[name][k[0]] + times[name][k] * 1e3 for k in sorted(found)]
         table[name] = {
             "median_found_ms": statistics.median(ok_t) * 1e3 if ok_t else None,
+            "cold_median_found_ms": statistics.median(cold) if cold else None,
             "median_failed_ms": statistics.median(fail_t) * 1e3 if fail_t else None,
             "median_all_ms": statistics.median(ok_t + fail_t) * 1e3,
             "per_grid_median_found_ms": per_grid,
@@ -343,6 +347,7 @@ def peer_benchmark(folder: Path, astar, repeats: int = 7, slow_repeats: int = 1)
         ratios[name] = {
             "ours_over_peer_found": ours["median_found_ms"] / peer["median_found_ms"],
             "peer_over_ours_found": peer["median_found_ms"] / ours["median_found_ms"],
+            "ours_over_peer_found_cold": ours["cold_median_found_ms"] / peer["cold_median_found_ms"],
             "ours_over_peer_failed_searched_max": max(
                 (times["ours"][k] / times[name][k] for k in searched), default=None),
             "ours_over_peer_failed_all_max": max(

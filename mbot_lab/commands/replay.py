@@ -52,7 +52,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start", default="0,0,0",
                         help="start pose x,y,theta or 'uniform' (localization; default 0,0,0)")
     parser.add_argument("--sensor-model", choices=("likelihood_field", "endpoint"),
-                        default="likelihood_field", help="sensor model (default likelihood_field)")
+                        default="endpoint", help="sensor model: the report's endpoint log-odds model (default) or a likelihood field")
     parser.add_argument("--out", metavar="DIR", help="write poses.csv, slam.log and map.map here")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_stack_options(parser)
@@ -147,10 +147,7 @@ def run(args: argparse.Namespace) -> int:
                     "scans": node.scans, "wall_s": wall,
                     "realtime_factor": source.duration_s / wall if wall > 0 else float("inf"),
                     "truth": args.truth}
-    truth_channel = LOG_PREFIX + m.SLAM_POSE if args.truth == m.SLAM_POSE else args.truth
-    truth = _trajectory(source, truth_channel if truth_channel in source.remap.values() else args.truth)
-    if truth.shape[0] == 0:
-        truth = _trajectory(source, args.truth)
+    truth = _trajectory(source, args.truth)  # events keep the log's channel names
     if truth.shape[0] >= 2 and estimate.shape[0] > 0:
         score = score_trajectory(estimate, truth)
         result.update({"rmse": {"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},

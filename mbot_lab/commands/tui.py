@@ -86,7 +86,7 @@ def build_session(args: argparse.Namespace):
                   seed=args.seed, start=start, truth_channel=truth,
                   odometry_channel=odometry_channel, drive=not args.replay)
     runner = StackRunner(source, stack, bus, robot, speed=args.speed, record_dir=args.record_dir,
-                         students=tuple(sorted(registry.student)))
+                         students=tuple(sorted(registry.student)), truth_channel=truth)
     return runner
 
 

@@ -42,7 +42,7 @@ class MotionParams:
     k_v: float = 1.5                   # [1/s] forward speed per metre left
     k_turn: float = 2.5                # [1/s] turn rate per radian of heading error (rotations)
     k_heading: float = 1.5             # [1/s] heading correction while translating
-    position_tolerance: float = 0.01   # [m]
+    position_tolerance: float = 0.005  # [m]
     heading_tolerance: float = 0.015   # [rad]
 
 

@@ -2,12 +2,15 @@
 
 In discrete time, with error e_k and step Δt:
 
-    I_k = clip(I_{k-1} + e_k·Δt, −I_max, I_max)                  integral, clamped (anti-windup)
+    I_k = clip(I_{k-1} + e_k·Δt, −I_max, I_max)                  integral, clamped (anti-windup),
+                                                                 and only while |e_k| ≤ e_band
     D_k = α·D_{k-1} + (1 − α)·(e_k − e_{k-1})/Δt,  α = T_f/(T_f + Δt)   first-order filtered derivative
     u_k = clip(Kp·e_k + Ki·I_k + Kd·D_k, u_min, u_max)
 
 T_f is the derivative filter's time constant (the firmware's `Tf`); the derivative is zero on the
-first update so a step in the setpoint gives no kick.
+first update so a step in the setpoint gives no kick. The integral band e_band keeps the integral
+from winding up while the loop is still rising towards a new setpoint (the feed-forward does
+that part), which is what makes a PI loop on a lagging motor overshoot.
 
 Example:
     >>> pid = PID(PIDGains(kp=2.0, ki=1.0))
@@ -33,6 +36,7 @@ class PIDGains:
     out_min: float = -float("inf")
     out_max: float = float("inf")
     integral_limit: float = float("inf")  # bound on the integral of the error
+    integral_band: float = float("inf")   # integrate only while |error| is at most this
 
 
 class PID:
@@ -53,7 +57,8 @@ class PID:
         g = self.gains
         if dt <= 0.0:
             raise ValueError(f"PID step must be positive, got dt={dt}")
-        self.integral = min(max(self.integral + error * dt, -g.integral_limit), g.integral_limit)
+        if abs(error) <= g.integral_band:
+            self.integral = min(max(self.integral + error * dt, -g.integral_limit), g.integral_limit)
         if self._previous is not None:
             alpha = g.tf / (g.tf + dt) if g.tf > 0.0 else 0.0
             self.derivative = alpha * self.derivative + (1.0 - alpha) * (error - self._previous) / dt

@@ -37,6 +37,7 @@ ERROR_KINDS = (
     "bad_length_checksum",  # header checksum over the two length bytes wrong
     "too_long",             # a length above the decoder's limit (a corrupt header, surely)
     "bad_checksum",         # checksum over topic + payload wrong
+    "truncated",            # the input ended inside a frame (see FrameDecoder.flush)
     "unknown_topic",        # a well-formed frame of a topic not in the table
     "wrong_size",           # a well-formed frame whose payload size does not match its topic
 )
@@ -77,8 +78,9 @@ class FrameDecoder:
 
     Args:
         sizes: payload size of every known topic. Frames of other topics are counted as
-            ``unknown_topic``, frames of the wrong size as ``wrong_size``; both are dropped. None
-            accepts every topic and size.
+            ``unknown_topic``, frames of the wrong size as ``wrong_size``; both are dropped as soon
+            as their header is in (the body is then rescanned for frames). None accepts every
+            topic and size.
         max_payload: longer lengths are treated as a corrupt header (``too_long``), so one bad
             header cannot make the decoder wait for kilobytes before it resynchronises.
 
@@ -95,7 +97,8 @@ class FrameDecoder:
         # wrong size) is rescanned for frames, but its bytes are not garbage.
         self._quiet = 0
 
-    def feed(self, chunk: bytes | bytearray | memoryview) -> list[Frame]:
+    def feed(self, chunk: bytes | bytearray | memoryview, *, final: bool = False) -> list[Frame]:
+        """The frames completed by `chunk`; ``final=True`` at the end of the input (see `flush`)."""
         self._buf += chunk
         out: list[Frame] = []
         buf = self._buf
@@ -109,12 +112,20 @@ class FrameDecoder:
             self._skip(start - pos)
             pos = start
             if len(buf) - pos < 2:
+                if final:
+                    self._reject("truncated")
+                    pos += 1
+                    continue
                 break
             if buf[pos + 1] != VERSION:
                 self._reject("bad_version")
                 pos += 1
                 continue
             if len(buf) - pos < HEADER_LEN:
+                if final:
+                    self._reject("truncated")
+                    pos += 1
+                    continue
                 break
             len_lo, len_hi = buf[pos + 2], buf[pos + 3]
             if checksum((len_lo, len_hi)) != buf[pos + 4]:
@@ -126,29 +137,37 @@ class FrameDecoder:
                 self._reject("too_long")
                 pos += 1
                 continue
+            topic = buf[pos + 6] * 256 + buf[pos + 5]
+            if self.sizes is not None and self.sizes.get(topic) != length:
+                # Known from the header alone: do not wait for a body we would drop anyway (a
+                # corrupt header would otherwise hold back the frames behind it).
+                self.errors["unknown_topic" if topic not in self.sizes else "wrong_size"] += 1
+                self._quiet = HEADER_LEN + length + FOOTER_LEN
+                self._skip(1)
+                pos += 1
+                continue
             end = pos + HEADER_LEN + length + FOOTER_LEN
             if len(buf) < end:
+                if final:
+                    self._reject("truncated")
+                    pos += 1
+                    continue
                 break
             body = buf[pos + 5:end - 1]
             if checksum(body) != buf[end - 1]:
                 self._reject("bad_checksum")
                 pos += 1
                 continue
-            topic = buf[pos + 6] * 256 + buf[pos + 5]
-            payload = bytes(body[2:])
-            expected = None if self.sizes is None else self.sizes.get(topic, -1)
-            if expected is not None and expected != length:
-                self.errors["unknown_topic" if expected < 0 else "wrong_size"] += 1
-                self._quiet = end - pos
-                self._skip(1)
-                pos += 1
-                continue
-            out.append(Frame(topic, payload))
+            out.append(Frame(topic, bytes(body[2:])))
             self.frames += 1
             self._quiet = 0
             pos = end
         del buf[:pos]
         return out
+
+    def flush(self) -> list[Frame]:
+        """End of input: give up on a frame still waiting for bytes and decode what follows it."""
+        return self.feed(b"", final=True)
 
     @property
     def pending(self) -> int:

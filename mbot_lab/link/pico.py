@@ -40,6 +40,7 @@ class PicoLink:
         timesync_period: [s] between TIMESYNC messages.
         reconnect_interval: [s] between attempts to reopen a dropped port.
         reconnect_timeout: [s] after which a dropped link is an error (None: retry for ever).
+        reconnect: False to give up on a dropped port at once (`connected` turns False).
         clock: wall clock [s] for the TIMESYNC utime (time.time).
         opener: pyserial's ``serial_for_url`` (tests substitute failures).
     """
@@ -49,7 +50,7 @@ class PicoLink:
                  reconnect_interval: float = 0.25, reconnect_timeout: float | None = 10.0,
                  clock: Callable[[], float] = time.time,
                  opener: Callable[..., serial.SerialBase] = serial.serial_for_url,
-                 open_now: bool = True) -> None:
+                 reconnect: bool = True, open_now: bool = True) -> None:
         self.requested = port
         self.legacy = legacy
         self.topics = table(legacy)
@@ -60,6 +61,7 @@ class PicoLink:
         self.reconnect_timeout = reconnect_timeout
         self.clock = clock
         self.opener = opener
+        self.reconnect = reconnect
         self.decoder = MessageDecoder(self.topics)
         self.stats: Counter[str] = Counter()
         """Link events: timesyncs_sent, commands_sent, commands_dropped, disconnects, reconnects."""
@@ -238,6 +240,9 @@ class PicoLink:
         if self._closing:
             return
         self.stats["disconnects"] += 1
+        if not self.reconnect:
+            warnings.warn(f"lost the Pico on {self.path} ({_short(exc)})", stacklevel=3)
+            return
         self._lost_at = time.monotonic()
         self._next_attempt = self._lost_at + self.reconnect_interval
         warnings.warn(f"lost the Pico on {self.path} ({_short(exc)}); the firmware stops the "

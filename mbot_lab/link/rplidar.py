@@ -120,20 +120,32 @@ class ScanAssembler:
 
     def __init__(self, *, min_beams: int = 10) -> None:
         self.min_beams = min_beams
+        self.false_starts = 0
+        """Start bits ignored because they came in mid-turn (corrupted bytes)."""
         self._nodes: list[tuple[int, float, float]] = []
         self._started = False
         self._t_start: int | None = None
+        self._last_count = 0
 
     def add(self, nodes, now_us: int) -> list[LidarScan]:
-        """Add parsed nodes received at `now_us`; the scans of the revolutions they completed."""
+        """Add parsed nodes received at `now_us`; the scans of the revolutions they completed.
+
+        A start bit opens a new revolution only where one can begin: at a sensor angle below 90°,
+        once the current turn has at least 3/4 of the previous turn's beams. A corrupted byte
+        that fakes a start bit in mid-turn is ignored instead of splitting the turn in two.
+        """
         scans = []
         for start, quality, angle, dist in nodes:
-            if start:
+            if start and angle < 90.0 and (not self._started
+                                           or len(self._nodes) >= 0.75 * self._last_count):
                 if self._started and len(self._nodes) >= self.min_beams:
                     scans.append(self._pack(now_us))
+                    self._last_count = len(self._nodes)
                 self._nodes = []
                 self._started = True
                 self._t_start = now_us
+            elif start:
+                self.false_starts += 1
             if self._started:  # nodes before the first start bit belong to a partial turn
                 self._nodes.append((quality, angle, dist))
         return scans
@@ -142,6 +154,7 @@ class ScanAssembler:
         self._nodes = []
         self._started = False
         self._t_start = None
+        self._last_count = 0
 
     def _pack(self, now_us: int) -> LidarScan:
         nodes = np.asarray(self._nodes, dtype=float)
@@ -199,6 +212,7 @@ class RplidarDriver:
     @property
     def errors(self) -> Counter:
         out = Counter(self.parser.errors)
+        out["false_start_bits"] = self.assembler.false_starts
         out["bad_descriptors"] = self.stats["bad_descriptors"]
         return out
 

@@ -11,7 +11,8 @@ Two firmware generations (see ../shared/PROTOCOLS.md, "Pi ↔ Pico serial protoc
 A payload is the raw memory of the struct: the LCM type's fields in the same order, packed, little
 endian, no fingerprint. Every `Topic` knows its layout (`pack` / `unpack` of a dict of fields),
 which side sends it, and the bus channel and `mbot_lab.messages` type it becomes on the host
-(`to_message` / `from_message`). Wheel slots follow the firmware: index 0 = left (MOT_L),
+(`to_message` / `from_message`). The Pico's odometry goes on ODOMETRY, as on the course's robots
+and in the simulator (the stack's SLAM reads it there). Wheel slots follow the firmware: index 0 = left (MOT_L),
 1 = right (MOT_R), 2 unused on a differential robot.
 """
 
@@ -285,7 +286,7 @@ _VEL = (("utime", "q", 1), ("velocity", "f", 3))
 
 CLASSIC = TopicTable("mbot-classic", [
     Topic(201, "MBOT_TIMESYNC", "serial_timestamp_t", _TIMESTAMP, HOST, "timestamp", m.MBOT_TIMESYNC),
-    Topic(210, "MBOT_ODOMETRY", "serial_pose2D_t", _POSE2D, PICO, "pose2D", m.MBOT_ODOMETRY),
+    Topic(210, "MBOT_ODOMETRY", "serial_pose2D_t", _POSE2D, PICO, "pose2D", m.ODOMETRY),
     Topic(211, "MBOT_ODOMETRY_RESET", "serial_pose2D_t", _POSE2D, HOST, "pose2D", MBOT_ODOMETRY_RESET),
     Topic(214, "MBOT_VEL_CMD", "serial_twist2D_t", _TWIST2D, HOST, "twist2D", m.MBOT_VEL_CMD),
     Topic(220, "MBOT_IMU", "serial_mbot_imu_t", _IMU, PICO, "imu_classic", m.MBOT_IMU),
@@ -318,7 +319,7 @@ _L_PIDS = tuple((f"{part}_{gain}", "f", 1)
 LEGACY = TopicTable("pico-legacy", [
     Topic(201, "MBOT_TIMESYNC", "timestamp_t", _L_TIMESTAMP, HOST, "timestamp", m.MBOT_TIMESYNC),
     Topic(202, "MBOT_PIDS", "mbot_pid_gains_t", _L_PIDS, HOST, "pids"),
-    Topic(210, "ODOMETRY", "odometry_t", _L_ODOMETRY, PICO, "pose2D", m.MBOT_ODOMETRY),
+    Topic(210, "ODOMETRY", "odometry_t", _L_ODOMETRY, PICO, "pose2D", m.ODOMETRY),
     Topic(211, "RESET_ODOMETRY", "odometry_t", _L_ODOMETRY, HOST, "pose2D", MBOT_ODOMETRY_RESET),
     Topic(220, "MBOT_IMU", "mbot_imu_t", _L_IMU, PICO, "imu_legacy", m.MBOT_IMU),
     Topic(230, "MBOT_MOTOR_COMMAND", "mbot_motor_command_t", _L_COMMAND, HOST, "motor_command",
@@ -370,6 +371,10 @@ class MessageDecoder:
 
     def feed(self, chunk: bytes) -> list[WireMessage]:
         return decode_frames(self.decoder.feed(chunk), self.topics)
+
+    def flush(self) -> list[WireMessage]:
+        """End of input: decode what a cut-off frame was holding back."""
+        return decode_frames(self.decoder.flush(), self.topics)
 
     @property
     def errors(self):

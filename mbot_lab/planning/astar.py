@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import hashlib
 import heapq
+from array import array
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -166,7 +167,8 @@ class _GridIndex:
         padded[1:-1, 1:-1] = blocked
         self.wp = cols + 2
         self.blocked = padded.ravel()
-        self.blocked_list = self.blocked.tolist()  # Python bools: fast to index in the search loop
+        # bytes and array.array index as fast as lists in the search loop and build in a memcpy.
+        self.blocked_list = self.blocked.tobytes()
         # With no corner cutting a diagonal step needs both side cells free, so 8-connected
         # reachability equals 4-connected reachability: label's default structure.
         self.labels, _ = ndimage.label(~blocked)
@@ -175,7 +177,7 @@ class _GridIndex:
         # away, −k when the k-th cell along d is blocked (the jump dies at k − 1).
         self.stop = {}
         for (dr, dc) in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-            self.stop[(dr, dc)] = _jump_table(padded, dr, dc).ravel().tolist()
+            self.stop[(dr, dc)] = array("i", _jump_table(padded, dr, dc).astype(np.int32).tobytes())
         self.offset = {(dr, dc): dr * wp + dc for dr in (-1, 0, 1) for dc in (-1, 0, 1)}
         self._graph4 = None
 
@@ -462,10 +464,16 @@ class Planner:
         self.free = ~self.blocked
         self._graph = None
         self._labels = None
+        self._cell_cost = None
 
     @property
     def cell_cost(self) -> np.ndarray:
         """(H, W) the wall-term multiplier m(v) ≥ 1 of every cell."""
+        if self._cell_cost is None:
+            self._cell_cost = self._wall_multiplier()
+        return self._cell_cost
+
+    def _wall_multiplier(self) -> np.ndarray:
         p = self.params
         span = max(p.safe_distance - p.robot_radius, 1e-9)
         closeness = np.clip((p.safe_distance - self.distances) / span, 0.0, 1.0)
@@ -477,6 +485,15 @@ class Planner:
         if self._labels is None:
             self._labels, _ = ndimage.label(self.free)
         return self._labels
+
+    def prepare(self) -> "Planner":
+        """Compute now what plans on this map need (components, cost graph, jump tables), as the
+        course's ``setMap`` does, so that the first plan is not slower than the others."""
+        self.labels
+        if self.params.wall_weight > 0:
+            self.graph()
+        _index_for(self.blocked)
+        return self
 
     def graph(self):
         if self._graph is None:
@@ -533,7 +550,10 @@ class Planner:
         shortest = plan_cells(self.blocked, s, g)
         if shortest is None:
             return None
-        limit = self.cost_of(np.asarray(shortest)) * (1 + 1e-9) + 1e-9
+        shortest_cost = self.cost_of(np.asarray(shortest))
+        if shortest_cost <= path_length(shortest) * self.grid.meters_per_cell * (1 + 1e-12):
+            return shortest  # it never comes near a wall: no path can cost less
+        limit = shortest_cost / self.grid.meters_per_cell * (1 + 1e-9) + 1e-9  # graph is in cells
         dist, pred = dijkstra(self.graph(), indices=a, return_predecessors=True, limit=limit)
         if not np.isfinite(dist[b]):
             return shortest

@@ -21,11 +21,11 @@ Example:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from mbot_lab.geometry import wrap_angle
 
 __all__ = ["PruneParams", "prune_path", "segment_is_clear"]
 
@@ -53,6 +53,39 @@ def segment_is_clear(a, b, blocked: np.ndarray, grid, step_cells: float = 0.1) -
     return not bool(blocked[cy, cx].any())
 
 
+def _supercover_clear(a, b, blocked: np.ndarray, grid) -> bool:
+    """True when no cell the segment a → b (x, y) [m] touches is blocked or outside the grid
+    (Amanatides–Woo traversal: exact, and cheap in pure Python for the short segments pruning tests)."""
+    res = grid.meters_per_cell
+    x0, y0 = (a[0] - grid.origin_x) / res, (a[1] - grid.origin_y) / res
+    x1, y1 = (b[0] - grid.origin_x) / res, (b[1] - grid.origin_y) / res
+    cx, cy = math.floor(x0), math.floor(y0)
+    ex, ey = math.floor(x1), math.floor(y1)
+    height, width = blocked.shape
+    dx, dy = x1 - x0, y1 - y0
+    sx, sy = (1 if dx > 0 else -1), (1 if dy > 0 else -1)
+    tdx = abs(1.0 / dx) if dx else math.inf
+    tdy = abs(1.0 / dy) if dy else math.inf
+    tx = ((cx + 1 - x0) if dx > 0 else (x0 - cx)) * tdx if dx else math.inf
+    ty = ((cy + 1 - y0) if dy > 0 else (y0 - cy)) * tdy if dy else math.inf
+    for _ in range(abs(ex - cx) + abs(ey - cy) + 2):
+        if not (0 <= cx < width and 0 <= cy < height) or blocked[cy, cx]:
+            return False
+        if cx == ex and cy == ey:
+            return True
+        if abs(tx - ty) < 1e-12:     # through a corner: both side cells are touched
+            if not (0 <= cx + sx < width and 0 <= cy < height) or blocked[cy, cx + sx]:
+                return False
+            if not (0 <= cx < width and 0 <= cy + sy < height) or blocked[cy + sy, cx]:
+                return False
+            cx, cy, tx, ty = cx + sx, cy + sy, tx + tdx, ty + tdy
+        elif tx < ty:
+            cx, tx = cx + sx, tx + tdx
+        else:
+            cy, ty = cy + sy, ty + tdy
+    return True
+
+
 def prune_path(poses: np.ndarray, blocked: np.ndarray, grid,
                params: PruneParams = PruneParams()) -> np.ndarray:
     """Thin a path of poses (N, 3) [x m, y m, θ rad]; returns (M, 3), M ≤ N, same first and last pose."""
@@ -60,12 +93,13 @@ def prune_path(poses: np.ndarray, blocked: np.ndarray, grid,
     if len(poses) <= 2:
         return poses.copy()
     kept = [0]
+    xs, ys, ts = poses[:, 0].tolist(), poses[:, 1].tolist(), poses[:, 2].tolist()
+    two_pi = 2.0 * math.pi
     for i in range(1, len(poses) - 1):
-        k = poses[kept[-1]]
-        p = poses[i]
-        close = (np.hypot(p[0] - k[0], p[1] - k[1]) < params.distance
-                 and abs(wrap_angle(p[2] - k[2])) < params.angle)
-        if close and segment_is_clear(k[:2], poses[i + 1, :2], blocked, grid):
+        k = kept[-1]
+        turn = (ts[i] - ts[k] + math.pi) % two_pi - math.pi      # wrapped to [−π, π)
+        close = math.hypot(xs[i] - xs[k], ys[i] - ys[k]) < params.distance and abs(turn) < params.angle
+        if close and _supercover_clear((xs[k], ys[k]), (xs[i + 1], ys[i + 1]), blocked, grid):
             continue
         kept.append(i)
     kept.append(len(poses) - 1)

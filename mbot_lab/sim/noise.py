@@ -15,14 +15,18 @@ __all__ = ["SimNoise"]
 
 @dataclass(frozen=True)
 class SimNoise:
-    wheel_slip_std: float = 0.03
-    """Relative std of each wheel's ground speed against its rim speed, drawn every physics step
-    (carpet, dust, the caster's drag): white, so it averages out over a straight line but leaves a
-    random walk in heading and position."""
-    wheel_radius_std: float = 0.0005
-    """Relative std of each true wheel radius against the robot description's, drawn per seed."""
-    wheelbase_std: float = 0.001
-    """Relative std of the true effective wheelbase against the description's, drawn per seed."""
+    wheel_slip_std: float = 0.004
+    """Relative std of each wheel's ground speed against its rim speed, drawn every 5 ms (scaled
+    by √(5 ms/Δt) at other physics rates, so the random walk does not depend on the step): white,
+    so it averages out over a straight line but leaves a random walk in heading and position."""
+    wheel_radius_std: float = 0.0
+    """Relative std of each true wheel radius against the robot description's, drawn per seed
+    (0: the description's radii are the measured ones, as after the report's calibration)."""
+    wheelbase_scrub: float = 0.001
+    """Relative excess of the true effective wheelbase over the description's: the tyres' contact
+    patches are wide, so the robot turns slightly less than the encoders say (a systematic drift)."""
+    wheelbase_std: float = 0.0001
+    """Relative std of the true effective wheelbase around that, drawn per seed."""
     motor_gain_std: float = 0.01
     """Relative std of each motor's gain, drawn per seed (robot-to-robot spread)."""
     gyro_bias_std: float = 0.003
@@ -37,4 +41,4 @@ class SimNoise:
 
     @classmethod
     def none(cls) -> "SimNoise":
-        return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)
+        return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False)

@@ -5,10 +5,10 @@ the robot frame at the scan's pose; each particle carries that picture along rig
 
     e_ij = (x_i + cos θ_i · u_j − sin θ_i · v_j,  y_i + sin θ_i · u_j + cos θ_i · v_j)
 
-* ``"endpoint"`` — the report's model: a beam scores ``l(e)^1.5`` where the endpoint cell's
+* ``"endpoint"`` (default) — the report's model: a beam scores ``l(e)^1.5`` where the endpoint cell's
   log-odds l(e) > 0, else a small constant; the particle's weight is the sum over beams, so its
   log-weight is ``log Σ_j score_j``.
-* ``"likelihood_field"`` (default) — d_j = distance of the endpoint to the nearest occupied cell
+* ``"likelihood_field"`` — d_j = distance of the endpoint to the nearest occupied cell
   (scipy's Euclidean distance transform of the map, computed once per map update, capped at
   ``max_distance``; inside an obstacle, its depth below the obstacle's surface, so thick or
   smeared walls still have a sharp surface), and ``log w_i = β · Σ_j log(z_hit · exp(−d_j² / 2σ²) + z_rand)``; β < 1
@@ -34,12 +34,13 @@ MODELS = ("likelihood_field", "endpoint")
 
 @dataclass(frozen=True)
 class SensorParams:
-    """model: "likelihood_field" or "endpoint"; sigma, max_distance [m]; z_hit, z_rand mixture;
+    """model: "endpoint" (the report's; on the W18 logs it tracks the staff SLAM best) or
+    "likelihood_field"; sigma, max_distance [m]; z_hit, z_rand mixture;
     beta: tempering of the summed log-likelihood; endpoint_floor: the endpoint model's score off
     an occupied cell; beam_stride: use every k-th beam; occupied_threshold: log-odds above which a
     cell is an obstacle."""
 
-    model: str = "likelihood_field"
+    model: str = "endpoint"
     sigma: float = 0.05
     max_distance: float = 0.5
     z_hit: float = 0.9
@@ -101,15 +102,20 @@ def build_field(grid: OccupancyGrid, params: SensorParams = SensorParams()) -> S
 def endpoint_cells(particles: np.ndarray, local_endpoints: np.ndarray, field: ScoreField) -> np.ndarray:
     """(N, M) flat indices into ``field.table`` of every particle's beam endpoints (clamped to the
     padding cells outside the grid)."""
-    particles = np.asarray(particles, dtype=float)
-    c = np.cos(particles[:, 2])[:, None]
-    s = np.sin(particles[:, 2])[:, None]
-    u = local_endpoints[None, :, 0]
-    v = local_endpoints[None, :, 1]
-    inv = 1.0 / field.meters_per_cell
+    # float32 is ample at map resolution (≪ 1 mm over 100 m) and halves the memory traffic
+    particles = np.asarray(particles, dtype=np.float32)
+    inv = np.float32(1.0 / field.meters_per_cell)
+    c = (np.cos(particles[:, 2]) * inv)[:, None]
+    s = (np.sin(particles[:, 2]) * inv)[:, None]
+    u = np.asarray(local_endpoints[:, 0], dtype=np.float32)[None, :]
+    v = np.asarray(local_endpoints[:, 1], dtype=np.float32)[None, :]
     # +1 for the padding; floor via truncation after clipping to the non-negative range.
-    gx = (particles[:, 0:1] - field.origin_x) * inv + 1.0 + (c * u - s * v) * inv
-    gy = (particles[:, 1:2] - field.origin_y) * inv + 1.0 + (s * u + c * v) * inv
+    gx = c * u
+    gx -= s * v
+    gx += ((particles[:, 0] - np.float32(field.origin_x)) * inv + np.float32(1.0))[:, None]
+    gy = s * u
+    gy += c * v
+    gy += ((particles[:, 1] - np.float32(field.origin_y)) * inv + np.float32(1.0))[:, None]
     np.clip(gx, 0.0, field.width + 1.0, out=gx)
     np.clip(gy, 0.0, field.height + 1.0, out=gy)
     return gy.astype(np.int32) * np.int32(field.width + 2) + gx.astype(np.int32)

@@ -206,7 +206,15 @@ class SlamNode:
 
     def _ready_until(self) -> int | None:
         source = self.poses_in if self.config.mode == "mapping" else self.odometry
-        return source.last_utime
+        last = source.last_utime
+        return None if last is None else last + self._latency_us()
+
+    def _latency_us(self) -> int:
+        """The lidar's stamping latency, except in mapping mode: there the pose channel (a log's
+        own SLAM) already gives the pose that belongs with each scan's stamp."""
+        if self.config.mode == "mapping":
+            return 0
+        return int(round(self.robot.lidar.latency_s * 1e6))
 
     def _drain(self, final: bool) -> None:
         while self._pending:
@@ -235,8 +243,15 @@ class SlamNode:
         return self._field
 
     def process(self, scan: m.LidarScan) -> None:
-        """Estimate the pose at this scan, update the map (modes that map) and publish."""
+        """Estimate the pose at this scan, update the map (modes that map) and publish.
+
+        The scan's time is its utime minus the lidar's latency (the end of the revolution); the
+        pose published is the robot's at that time."""
         mode = self.config.mode
+        latency = self._latency_us()
+        if latency:
+            scan = m.LidarScan(scan.utime - latency, scan.ranges, scan.thetas,
+                               np.asarray(scan.times) - latency, scan.intensities)
         if mode == "mapping":
             pose = self.poses_in.at(scan.utime)
             if pose is None:

@@ -1,0 +1,175 @@
+"""Talk to the Pico over serial without the stack.
+
+`mbot-lab serial monitor PORT` is the first check that the Pico talks: it opens PORT (a device, a
+pty, ``auto``, or a file / ``-`` holding captured bytes), sends TIMESYNC every second (the firmware
+is silent until it gets one), decodes what arrives and prints each message; with ``--json`` one
+JSON object per line (``topic`` id, ``name`` and the fields), then a final object with the
+``errors`` counts by kind. It exits after ``--count`` messages, after ``--seconds``, or at the end
+of the input (end of file, or the device going away).
+
+`mbot-lab serial emulate` plays the Pico (and an RPLidar) on pseudo-terminals and prints their
+paths, for ``mbot-lab tui --serial PTY --lidar PTY`` without a robot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import warnings
+
+from mbot_lab.commands._options import robot_from_args
+from mbot_lab.config import PRESETS
+from mbot_lab.errors import MbotLabError
+from mbot_lab.link.topics import MessageDecoder, table
+
+NAME = "serial"
+HELP = "talk to the Pico over serial (monitor: decode and print; emulate: a fake robot on a pty)"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="serial_command", metavar="COMMAND", required=True)
+    mon = sub.add_parser("monitor", help="decode and print what the Pico sends",
+                         description="Open PORT, keep the Pico talking with TIMESYNC, decode and "
+                         "print every message. PORT may be a device, a pty, 'auto', a file of "
+                         "captured bytes or '-' for standard input.")
+    mon.add_argument("port", help="serial device, pty, 'auto', a capture file, or '-'")
+    mon.add_argument("--legacy", action="store_true",
+                     help="the F22–W23 Pico firmware instead of the MBot Classic firmware")
+    mon.add_argument("--count", type=int, default=None, metavar="N",
+                     help="exit after N messages")
+    mon.add_argument("--seconds", type=float, default=None, metavar="S",
+                     help="exit after S seconds")
+    mon.add_argument("--json", action="store_true", help="one JSON object per message")
+    mon.set_defaults(_run=run_monitor)
+
+    emu = sub.add_parser("emulate", help="play the Pico and an RPLidar on pseudo-terminals",
+                         description="Start the Pico and RPLidar emulators, print their paths and "
+                         "run until Ctrl-C (or --seconds).")
+    emu.add_argument("--legacy", action="store_true", help="emulate the F22–W23 Pico firmware")
+    emu.add_argument("--no-lidar", action="store_true", help="no RPLidar emulator")
+    emu.add_argument("--garble", type=float, default=0.0, metavar="P",
+                     help="probability that a byte the Pico sends is corrupted")
+    emu.add_argument("--seconds", type=float, default=None, metavar="S", help="stop after S seconds")
+    emu.add_argument("--preset", choices=sorted(PRESETS), default=None,
+                     help="robot description preset (default: mbot-classic)")
+    emu.add_argument("--robot-config", metavar="TOML", help="robot description file")
+    emu.set_defaults(_run=run_emulate)
+
+
+def run_monitor(args: argparse.Namespace) -> int:
+    if args.count is not None and args.count < 1:
+        raise MbotLabError("--count must be at least 1")
+    printer = _Printer(args.json)
+    decoder = MessageDecoder(table(args.legacy))
+    if args.port == "-" or os.path.isfile(args.port):
+        errors = _monitor_stream(args, decoder, printer)
+    else:
+        errors = _monitor_port(args, printer)
+    if args.json:
+        print(json.dumps({"errors": {k: int(v) for k, v in errors.items()},
+                          "messages": printer.count}), flush=True)
+    else:
+        bad = {k: int(v) for k, v in errors.items() if v}
+        print(f"{printer.count} messages; errors: {bad or 'none'}", flush=True)
+    if printer.count == 0:
+        hint = (" (only garbage: is this the Pico's debug port, or the other firmware "
+                "generation? try the other /dev/ttyACM* or --legacy)" if errors["garbage_bytes"]
+                else "")
+        print(f"mbot-lab: no messages decoded from {args.port}{hint}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _monitor_stream(args, decoder, printer):
+    stream = sys.stdin.buffer if args.port == "-" else open(args.port, "rb")
+    try:
+        while not printer.done(args.count):
+            chunk = stream.read(4096)
+            for msg in decoder.feed(chunk) if chunk else decoder.flush():
+                printer.show(msg)
+                if printer.done(args.count):
+                    break
+            if not chunk:
+                break
+    finally:
+        if stream is not sys.stdin.buffer:
+            stream.close()
+    return decoder.errors
+
+
+def _monitor_port(args, printer):
+    from mbot_lab.link.pico import PicoLink
+
+    link = PicoLink(args.port, legacy=args.legacy, reconnect=False)
+    deadline = None if args.seconds is None else time.monotonic() + args.seconds
+    try:
+        while link.connected and not printer.done(args.count):
+            if deadline is not None and time.monotonic() > deadline:
+                break
+            for msg in link.poll(0.05):
+                printer.show(msg)
+                if printer.done(args.count):
+                    break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        link.close()
+    return link.errors
+
+
+class _Printer:
+    def __init__(self, as_json: bool) -> None:
+        self.as_json = as_json
+        self.count = 0
+
+    def done(self, limit: int | None) -> bool:
+        return limit is not None and self.count >= limit
+
+    def show(self, msg) -> None:
+        self.count += 1
+        if self.as_json:
+            print(json.dumps(msg.as_dict(), default=_jsonable), flush=True)
+        else:
+            fields = " ".join(f"{k}={_fmt(v)}" for k, v in msg.fields.items())
+            print(f"{msg.topic} {msg.name} {fields}", flush=True)
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return "[" + ",".join(_fmt(v) for v in value) + "]"
+    return str(value)
+
+
+def _jsonable(value):
+    if isinstance(value, float):
+        return repr(value)
+    raise TypeError(type(value).__name__)
+
+
+def run_emulate(args: argparse.Namespace) -> int:
+    from mbot_lab.link.emulator import EmulatedRobot
+
+    robot = robot_from_args(args)
+    emu = EmulatedRobot(robot, legacy=args.legacy, lidar=not args.no_lidar, garble=args.garble)
+    with emu:
+        print(f"Pico ({'legacy' if args.legacy else 'MBot Classic'} firmware): {emu.serial_path}")
+        if emu.lidar_path:
+            print(f"RPLidar A1: {emu.lidar_path}")
+        lidar = f" --lidar {emu.lidar_path}" if emu.lidar_path else ""
+        print(f"try: mbot-lab tui --serial {emu.serial_path}{lidar}   (Ctrl-C stops)", flush=True)
+        try:
+            if args.seconds is None:
+                while True:
+                    time.sleep(1.0)
+            else:
+                time.sleep(args.seconds)
+        except KeyboardInterrupt:
+            pass
+        pose = emu.pico.true_pose
+        print(f"emulated robot at x={pose.x:.3f} m, y={pose.y:.3f} m, theta={pose.theta:.3f} rad")
+    return 0

@@ -1,0 +1,320 @@
+"""Frontier exploration, then return home (report II.C.2).
+
+The state machine (`Explorer`), fed the SLAM map and pose:
+
+    EXPLORING ──(no reachable frontier left)──▶ RETURNING_HOME ──(within tolerance)──▶ COMPLETED
+        │                                            │
+        └────────(home unreachable)──────────────────┴──────────────▶ FAILED
+
+While EXPLORING it keeps one target at a time and follows its path; it picks a new target only when
+
+- the target is reached (within ``reach_tolerance``),
+- the target's frontier is gone (fewer than ``gone_fraction`` of its cells are still frontier cells),
+- or the path crosses a cell that the map now shows blocked —
+
+never on every map update (the report's robot replanned every tick and dithered).
+
+Picking a target: one Dijkstra from the robot's cell over the free space (unknown cells blocked, the
+planner's wall cost included) gives the cost to every reachable cell. For each frontier the
+candidates are the safe cells within ``candidate_radius`` of any of its cells (not only its
+centroid, which may lie in a wall); a frontier is unreachable only when none of its candidates is
+reachable. Among reachable frontiers the one with the lowest ``cost − size_bonus · size`` wins, and
+its goal is its reachable candidate nearest its centroid. A frontier that stays after the robot
+reached it (it cannot be seen from there) is not chosen again. When no frontier is reachable, the
+robot plans back to its start pose.
+
+`ExplorationNode` puts the explorer on the bus: it subscribes to SLAM_MAP and SLAM_POSE, publishes
+each new path on CONTROLLER_PATH (`RobotPath`) and an `ExplorationStatus` on EXPLORATION_STATUS on
+every decision for the UI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse.csgraph import dijkstra
+
+from mbot_lab.geometry import Pose2D
+from mbot_lab.messages import (CONTROLLER_PATH, EXPLORATION_STATUS, SLAM_MAP, SLAM_POSE,
+                               ExplorationStatus, RobotPath)
+
+__all__ = ["ExplorationParams", "Explorer", "ExplorationNode",
+           "EXPLORING", "RETURNING_HOME", "COMPLETED", "FAILED", "WAITING"]
+
+WAITING = "waiting"                # no map or pose yet
+EXPLORING = "exploring"
+RETURNING_HOME = "returning_home"
+COMPLETED = "completed"
+FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class ExplorationParams:
+    """Settings of the explorer.
+
+    Args:
+        planner: PlannerParams for the paths (unknown cells are always treated as blocked).
+        min_frontier_size: frontiers with fewer cells are ignored (noise) [cells].
+        candidate_radius: candidate goals lie within this of a frontier cell [m].
+        min_goal_distance: candidates closer to the robot are skipped (no progress) [m].
+        reach_tolerance: a target counts as reached within this distance [m].
+        home_tolerance: the return home is complete within this distance [m].
+        gone_fraction: the target frontier is gone when fewer of its cells are still frontier.
+        size_bonus: metres of path cost one frontier cell is worth when ranking frontiers.
+    """
+
+    planner: object = None
+    min_frontier_size: int = 4
+    candidate_radius: float = 0.3
+    min_goal_distance: float = 0.2
+    reach_tolerance: float = 0.1
+    home_tolerance: float = 0.03
+    gone_fraction: float = 0.3
+    size_bonus: float = 0.0
+
+
+@dataclass
+class _Target:
+    goal: tuple[float, float]
+    frontier_cells: np.ndarray | None   # (K, 2) rows, cols of the frontier when it was picked
+    path: np.ndarray                    # (N, 3) poses
+    cells: np.ndarray                   # (M, 2) unpruned cell path
+
+
+class Explorer:
+    """The exploration state machine; call `update(grid, pose, utime)` on every map or pose.
+
+    Args:
+        params: ExplorationParams.
+        registry: where planning.astar, planning.frontiers and planning.obstacle_distance come from.
+    """
+
+    def __init__(self, params: ExplorationParams = None, registry: object = None):
+        if registry is None:
+            from mbot_lab.components import REFERENCE as registry
+        self.params = params or ExplorationParams()
+        self.registry = registry
+        self._astar = self.registry.load("planning.astar")
+        self._frontiers = self.registry.load("planning.frontiers")
+        self._distance = self.registry.load("planning.obstacle_distance")
+        base = self.params.planner or self._astar.PlannerParams()
+        self.planner_params = replace(base, unknown_is_blocked=True)
+        self.state = WAITING
+        self.reason = "waiting for the first map and pose"
+        self.home: Pose2D | None = None
+        self.target: _Target | None = None
+        self.unobservable: list[np.ndarray] = []   # frontier cells reached that did not go away
+        self.frontier_count = 0
+        self.skipped_count = 0       # frontiers left out: reached once and still there
+        self.unreachable_count = 0
+        self.plans = 0
+
+    # -- the decision -------------------------------------------------------------------------------
+
+    def update(self, grid, pose: Pose2D, utime: int = 0):
+        """Advance the state machine; returns a new path (N, 3) to publish, or None to keep the old one."""
+        if self.home is None:
+            self.home = pose
+        if self.state in (COMPLETED, FAILED):
+            return None
+        planner = self._astar.Planner(grid, self.planner_params,
+                                      self._distance.obstacle_distances(grid), self.registry)
+        if self.state in (WAITING, EXPLORING):
+            self.state = EXPLORING
+            return self._explore(grid, planner, pose)
+        return self._return_home(planner, pose)
+
+    def _explore(self, grid, planner, pose):
+        found = self._frontiers.find_frontiers(grid, self.params.min_frontier_size)
+        frontiers = [f for f in found if not self._is_unobservable(f)]
+        self.frontier_count = len(frontiers)
+        self.skipped_count = len(found) - len(frontiers)
+        mask = np.zeros(grid.cells.shape, dtype=bool)
+        for f in frontiers:
+            mask[f.cells[:, 0], f.cells[:, 1]] = True
+        t = self.target
+        if t is not None:
+            reached = math.hypot(pose.x - t.goal[0], pose.y - t.goal[1]) <= self.params.reach_tolerance
+            still = float(mask[t.frontier_cells[:, 0], t.frontier_cells[:, 1]].mean())
+            if reached:
+                if still >= self.params.gone_fraction:
+                    self.unobservable.append(t.frontier_cells)
+                self.reason = "reached the frontier"
+            elif still < self.params.gone_fraction:
+                self.reason = "the frontier is gone"
+            elif planner.blocked[t.cells[:, 0], t.cells[:, 1]].any():
+                self.reason = "the path is blocked"
+            else:
+                return None  # keep following: no replanning every tick
+            self.target = None
+        frontiers = [f for f in frontiers if not self._is_unobservable(f)]
+        choice = self._choose(grid, planner, pose, frontiers)
+        if choice is None:
+            self.state = RETURNING_HOME
+            skipped = self.frontier_count - len(frontiers) + self.skipped_count
+            if frontiers or skipped:
+                self.reason = (f"no reachable frontier left ({self.unreachable_count} unreachable, "
+                               f"{skipped} not observable from where the robot can go)")
+            else:
+                self.reason = "no frontier left"
+            return self._return_home(planner, pose, first=True)
+        frontier, goal = choice
+        result = planner.plan((pose.x, pose.y), goal)
+        if not result.ok:   # the field said reachable: only a blocked start can get here
+            self.reason = f"cannot plan to the frontier: {result.message}"
+            return None
+        self.target = _Target(goal, frontier.cells, result.poses, result.cells)
+        self.plans += 1
+        self.reason = f"driving to a frontier of {frontier.size} cells"
+        return result.poses
+
+    def _choose(self, grid, planner, pose, frontiers):
+        """The best reachable frontier and a goal near it, or None."""
+        if not frontiers:
+            return None
+        start = self._start_cell(planner, pose)
+        self.unreachable_count = 0
+        if start is None:
+            self.unreachable_count = len(frontiers)
+            return None
+        cols = grid.width
+        cost = dijkstra(planner.graph(), indices=start[0] * cols + start[1]).reshape(grid.cells.shape)
+        reachable = np.isfinite(cost) & planner.free
+        res = grid.meters_per_cell
+        radius = max(int(round(self.params.candidate_radius / res)), 1)
+        disk = _disk(radius)
+        rr, cc = np.indices(grid.cells.shape)
+        too_close = np.hypot((cc - start[1]) * res, (rr - start[0]) * res) < self.params.min_goal_distance
+        best = None
+        for f in frontiers:
+            near = np.zeros(grid.cells.shape, dtype=bool)
+            near[f.cells[:, 0], f.cells[:, 1]] = True
+            r0, c0 = np.maximum(f.cells.min(axis=0) - radius, 0)
+            r1, c1 = f.cells.max(axis=0) + radius + 1
+            window = (slice(r0, r1), slice(c0, c1))
+            near[window] = ndimage.binary_dilation(near[window], structure=disk)
+            candidates = near & reachable & ~too_close
+            if not candidates.any():
+                self.unreachable_count += 1
+                continue
+            rows, cols_ = np.nonzero(candidates)
+            fx, fy = f.centroid
+            x, y = grid.cell_to_world(cols_, rows)
+            i = int(np.argmin(np.hypot(x - fx, y - fy)))
+            score = cost[rows[i], cols_[i]] - self.params.size_bonus * f.size
+            if best is None or score < best[0]:
+                best = (score, f, (float(x[i]), float(y[i])))
+        return None if best is None else best[1:]
+
+    def _return_home(self, planner, pose, first=False):
+        home = self.home
+        if math.hypot(pose.x - home.x, pose.y - home.y) <= self.params.home_tolerance:
+            self.state = COMPLETED
+            self.reason = "back at the start pose"
+            self.target = None
+            return None
+        if not first and self.target is not None:
+            if not planner.blocked[self.target.cells[:, 0], self.target.cells[:, 1]].any():
+                return None
+        result = planner.plan((pose.x, pose.y), (home.x, home.y, home.theta))
+        if not result.ok:
+            self.state = FAILED
+            self.reason = f"cannot return home: {result.message}"
+            return None
+        self.target = _Target((home.x, home.y), None, result.poses, result.cells)
+        self.plans += 1
+        if first:
+            self.reason += "; returning home"
+        return result.poses
+
+    # -- helpers ------------------------------------------------------------------------------------
+
+    def _start_cell(self, planner, pose):
+        """The robot's cell, or the nearest free cell within 0.3 m when SLAM puts it in a blocked one."""
+        cell = planner.cell_of(pose.x, pose.y)
+        if cell is None:
+            return None
+        if planner.free[cell]:
+            return cell
+        res = planner.grid.meters_per_cell
+        k = max(int(round(0.3 / res)), 1)
+        r0, c0 = max(cell[0] - k, 0), max(cell[1] - k, 0)
+        window = planner.free[r0:cell[0] + k + 1, c0:cell[1] + k + 1]
+        rows, cols = np.nonzero(window)
+        if len(rows) == 0:
+            return None
+        i = int(np.argmin(np.hypot(rows + r0 - cell[0], cols + c0 - cell[1])))
+        return (int(rows[i] + r0), int(cols[i] + c0))
+
+    def _is_unobservable(self, frontier) -> bool:
+        for cells in self.unobservable:
+            a = {tuple(c) for c in cells.tolist()}
+            overlap = sum(tuple(c) in a for c in frontier.cells.tolist())
+            if overlap >= self.params.gone_fraction * frontier.size:
+                return True
+        return False
+
+    def status(self, utime: int = 0) -> ExplorationStatus:
+        target = None if self.target is None else self.target.goal
+        return ExplorationStatus(utime, self.state, self.reason, self.frontier_count,
+                                 self.unreachable_count, target, self.plans)
+
+
+def _disk(radius: int) -> np.ndarray:
+    r = np.arange(-radius, radius + 1)
+    return (r[:, None] ** 2 + r[None, :] ** 2) <= radius ** 2
+
+
+class ExplorationNode:
+    """The explorer on the bus: SLAM_MAP + SLAM_POSE in, CONTROLLER_PATH + EXPLORATION_STATUS out.
+
+    It decides on every map (and on a pose when no map came since the last decision), publishing
+    a RobotPath only when it chose a new path, and a status every time.
+
+    Args:
+        bus: the Bus.
+        params: ExplorationParams.
+        registry: the component registry (student or reference versions).
+    """
+
+    def __init__(self, bus, params: ExplorationParams = ExplorationParams(), registry=None):
+        if registry is None:
+            from mbot_lab.components import REFERENCE as registry
+        self.bus = bus
+        # through the registry, so that a student's Explorer drives this node
+        self.explorer = registry.load("planning.exploration").Explorer(params, registry)
+        self.grid = None
+        self.pose: Pose2D | None = None
+        self._map_pending = False
+        bus.subscribe(SLAM_MAP, self._on_map)
+        bus.subscribe(SLAM_POSE, self._on_pose)
+
+    @property
+    def state(self) -> str:
+        return self.explorer.state
+
+    @property
+    def done(self) -> bool:
+        return self.explorer.state in (COMPLETED, FAILED)
+
+    def _on_map(self, grid) -> None:
+        self.grid = grid
+        self._map_pending = True
+        self._decide(getattr(grid, "utime", 0))
+
+    def _on_pose(self, pose: Pose2D) -> None:
+        self.pose = pose
+        if self._map_pending or self.explorer.state == RETURNING_HOME:
+            self._decide(pose.utime)
+
+    def _decide(self, utime: int) -> None:
+        if self.grid is None or self.pose is None or self.done:
+            return
+        self._map_pending = False
+        path = self.explorer.update(self.grid, self.pose, utime)
+        if path is not None:
+            self.bus.publish(CONTROLLER_PATH, RobotPath(utime, np.asarray(path, dtype=float)))
+        self.bus.publish(EXPLORATION_STATUS, self.explorer.status(utime))

@@ -1,0 +1,22 @@
+"""Every link test must leave no emulator thread and no pty directory behind."""
+
+import glob
+import threading
+import time
+
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def no_leftovers():
+    before_dirs = set(glob.glob("/tmp/mbot-lab-emu-*"))
+    yield
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline:
+        alive = [t for t in threading.enumerate() if t.name in ("PicoEmulator", "RplidarEmulator")]
+        if not alive:
+            break
+        time.sleep(0.02)
+    assert not alive, f"emulator threads left running: {alive}"
+    left = set(glob.glob("/tmp/mbot-lab-emu-*")) - before_dirs
+    assert not left, f"pty directories left behind: {left}"

@@ -1,0 +1,114 @@
+"""Mapping: Bresenham rays, the log-odds update, the moving-scan correction, and the golden map."""
+
+import numpy as np
+from hypothesis import given, strategies as st
+
+from mbot_lab.messages import LidarScan
+from mbot_lab.metrics import compare_maps
+from mbot_lab.paths import CONVEX_LOG, MAPS
+from mbot_lab.slam.mapping import MappingParams, bresenham_rays, update_map
+from mbot_lab.slam.moving_scan import MovingScan, moving_scan
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+coords = st.integers(-40, 40)
+
+
+@given(coords, coords, coords, coords)
+def test_bresenham_cells_are_the_line_without_its_endpoint(x0, y0, x1, y1):
+    ray, cx, cy = bresenham_rays([x0], [y0], [x1], [y1])
+    n = max(abs(x1 - x0), abs(y1 - y0))
+    assert len(cx) == n and np.all(ray == 0)
+    if n == 0:
+        return
+    assert (cx[0], cy[0]) == (x0, y0)
+    path = np.column_stack((np.append(cx, x1), np.append(cy, y1)))
+    steps = np.abs(np.diff(path, axis=0))
+    assert steps.max() == 1 and np.all(steps.max(axis=1) == 1)  # 8-connected, one step at a time
+    assert not np.any((cx == x1) & (cy == y1))
+    # every cell is within half a cell of the ideal line along the minor axis
+    k = np.arange(n)
+    assert np.all(np.abs(cx - (x0 + k * (x1 - x0) / n)) <= 0.5)
+    assert np.all(np.abs(cy - (y0 + k * (y1 - y0) / n)) <= 0.5)
+
+
+def test_bresenham_many_rays_at_once_match_one_by_one():
+    rng = np.random.default_rng(3)
+    ends = rng.integers(-30, 30, size=(50, 4))
+    ray, cx, cy = bresenham_rays(*ends.T)
+    for i, (x0, y0, x1, y1) in enumerate(ends):
+        _, ox, oy = bresenham_rays([x0], [y0], [x1], [y1])
+        assert np.array_equal(cx[ray == i], ox) and np.array_equal(cy[ray == i], oy)
+
+
+def _beams(origin, ends, hit):
+    ends = np.asarray(ends, dtype=float)
+    origins = np.tile([origin[0], origin[1], 0.0], (len(ends), 1))
+    return MovingScan(1, origins, np.hypot(*(ends - origins[:, :2]).T), ends, np.asarray(hit))
+
+
+def test_a_hit_decrements_the_ray_and_increments_the_endpoint():
+    grid = OccupancyGrid.empty(2.0, 2.0, 0.1)  # origin (-1, -1), 20 x 20 cells
+    update_map(grid, _beams((0.05, 0.05), [(0.55, 0.05)], [True]), MappingParams(hit=3, miss=1))
+    row = grid.cells[10]
+    assert row[10:15].tolist() == [-1] * 5        # cells x = 10..14 along the ray
+    assert row[15] == 3                             # the endpoint cell
+    assert np.count_nonzero(grid.cells) == 6        # nothing else touched
+
+
+def test_a_max_range_ray_leaves_its_endpoint_alone_and_updates_accumulate_with_clamping():
+    grid = OccupancyGrid.empty(2.0, 2.0, 0.1)
+    update_map(grid, _beams((0.05, 0.05), [(0.55, 0.05)], [False]), MappingParams(hit=3, miss=1))
+    assert grid.cells[10, 15] == 0 and grid.cells[10, 10:15].tolist() == [-1] * 5
+    for _ in range(100):
+        update_map(grid, _beams((0.05, 0.05), [(0.55, 0.05), (0.55, 0.05)], [True, True]),
+                   MappingParams(hit=3, miss=1))
+    assert grid.cells[10, 15] == 127 and grid.cells[10, 12] == -127
+
+
+def test_rays_leaving_the_grid_are_cut_at_its_border():
+    grid = OccupancyGrid.empty(1.0, 1.0, 0.1)
+    update_map(grid, _beams((0.05, 0.05), [(3.0, 0.05)], [True]), MappingParams())
+    assert grid.cells[5, 5:].tolist() == [-1] * 5 and grid.cells.min() == -1
+
+
+def _scan(ranges, thetas, utime=1_000_000):
+    ranges = np.asarray(ranges, dtype=float)
+    return LidarScan(utime, ranges, np.asarray(thetas, dtype=float),
+                     np.full(len(ranges), utime, dtype=np.int64) + np.arange(len(ranges)),
+                     np.zeros(len(ranges)))
+
+
+def test_moving_scan_spreads_degenerate_beam_times_over_the_revolution():
+    scan = _scan([1.0] * 4, [0.0] * 4)
+    beams = moving_scan(scan, (0.0, 0.0, 0.0), 800_000, (0.4, 0.0, 0.0), angle_sign=1)
+    # beams at 1/4, 2/4, 3/4, 4/4 of the revolution from (0,0) to (0.4, 0)
+    assert np.allclose(beams.origins[:, 0], [0.1, 0.2, 0.3, 0.4])
+    assert np.allclose(beams.endpoints[:, 0], beams.origins[:, 0] + 1.0)
+
+
+def test_moving_scan_angle_sign_min_and_max_range():
+    scan = _scan([0.05, 1.0, 20.0], [0.0, np.pi / 2, np.pi / 2])
+    plus = moving_scan(scan, (0, 0, 0), 800_000, (0, 0, 0), angle_sign=1, min_range=0.1, max_range=8.0)
+    minus = moving_scan(scan, (0, 0, 0), 800_000, (0, 0, 0), angle_sign=-1, min_range=0.1, max_range=8.0)
+    assert len(plus) == 2                               # the 5 cm beam is dropped
+    assert plus.hit.tolist() == [True, False]           # 20 m is beyond max range: a miss
+    assert np.allclose(plus.endpoints[0], (0, 1)) and np.allclose(minus.endpoints[0], (0, -1))
+    assert np.allclose(plus.endpoints[1], (0, 8.0))
+
+
+def test_mapping_mode_reproduces_the_convex_arena_walls():
+    from mbot_lab.bus import Bus
+    from mbot_lab.config import preset
+    from mbot_lab.slam.slam_node import SlamConfig, SlamNode
+    from mbot_lab.sources.replay import ReplaySource
+
+    source = ReplaySource(CONVEX_LOG, channels=("LIDAR", "SLAM_POSE"))
+    node = SlamNode(SlamConfig(mode="mapping"), robot=preset("botlab-w18"))
+    bus = Bus()
+    node.attach(bus)
+    source.attach(bus)
+    source.run()
+    node.flush()
+    score = compare_maps(node.grid, OccupancyGrid.read(MAPS / "sweep_convex_10mx10m_5cm.map"))
+    assert score.precision >= 0.9 and score.recall >= 0.9
+    assert score.free_agreement >= 0.9

@@ -1,0 +1,138 @@
+"""The terminal UI driven like a user: Textual's Pilot presses keys and clicks on the map."""
+
+import asyncio
+import math
+
+import pytest
+
+from mbot_lab.cli import build_parser
+from mbot_lab.commands.tui import build_session
+from tui.app import MbotLabApp
+from tui.help import HelpScreen
+from tui.map_view import MapView
+
+
+def make_app(*argv, autostart=False):
+    args = build_parser().parse_args(["tui", "--seed", "0", *argv])
+    runner = build_session(args)
+    return MbotLabApp(runner, autostart=autostart, fps=10), runner
+
+
+async def settle(app, pilot, runner, seconds=0.0):
+    if seconds:
+        runner.run_for(seconds)
+    app.sample()
+    await pilot.pause()
+
+
+def test_starts_on_the_default_world_and_quits_cleanly():
+    app, runner = make_app()
+
+    async def scenario():
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot, runner, 1.0)
+            assert runner.snapshot.source == "sim:convex"
+            assert runner.snapshot.truth is not None
+            await pilot.press("q")
+        assert app.return_code == 0
+
+    asyncio.run(scenario())
+
+
+def test_drive_keys_move_the_simulated_robot():
+    app, runner = make_app()
+
+    async def scenario():
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot, runner, 0.5)
+            before = runner.snapshot.truth
+            await pilot.press("w", "w")
+            await settle(app, pilot, runner, 2.0)
+            moved = runner.snapshot.truth
+            assert math.hypot(moved.x - before.x, moved.y - before.y) > 0.2
+            await pilot.press("a")
+            await settle(app, pilot, runner, 1.0)
+            turned = runner.snapshot.truth
+            assert abs(math.remainder(turned.theta - moved.theta, math.tau)) > 0.2
+            await pilot.press("space")
+            await settle(app, pilot, runner, 1.5)
+            stopped = runner.snapshot.truth
+            await settle(app, pilot, runner, 1.0)
+            assert math.hypot(runner.snapshot.truth.x - stopped.x, runner.snapshot.truth.y - stopped.y) < 0.01
+
+    asyncio.run(scenario())
+
+
+def test_goal_click_plans_a_path_and_the_robot_drives_it():
+    app, runner = make_app()
+
+    async def scenario():
+        async with app.run_test(size=(100, 30)) as pilot:
+            await settle(app, pilot, runner, 2.0)   # a first map from a few scans
+            map_view = app.query_one(MapView)
+            start = runner.snapshot.slam
+            await pilot.press("g")
+            # click 0.6 m ahead of the robot (the start faces +x in the convex world)
+            view, size = map_view.view, map_view.size
+            col = int((start.x + 0.6 - view.center_x) / view.meters_per_pixel + size.width / 2)
+            row = int(((view.center_y - start.y) / view.meters_per_pixel + size.height) / 2)
+            await pilot.click(MapView, offset=(col, row))
+            await settle(app, pilot, runner, 0.1)
+            assert runner.snapshot.path is not None and len(runner.snapshot.path) >= 2
+            assert runner.snapshot.task == "goal"
+            await settle(app, pilot, runner, 8.0)
+            end = runner.snapshot.truth
+            assert math.hypot(end.x - start.x, end.y - start.y) > 0.3
+
+    asyncio.run(scenario())
+
+
+@pytest.mark.parametrize("submission", [None, "raises"])
+def test_a_student_stub_that_raises_is_shown_and_the_app_keeps_running(tmp_path, submission):
+    argv = ["--student", "slam.action_model"]
+    if submission:  # a filled-in stub with a bug, rather than the unfilled one in assignments/
+        stub = tmp_path / "slam" / "action_model.py"
+        stub.parent.mkdir()
+        stub.write_text("from mbot_lab.slam.action_model import *  # noqa: F403\n"
+                        "def sample_action(particles, *args, **kwargs):\n"
+                        "    return particles[:, :2]  # forgot theta\n"
+                        "def robot_moved(*args, **kwargs):\n"
+                        "    raise ValueError('odometry pose must be (3,)')\n")
+        argv += ["--submission", str(tmp_path)]
+    app, runner = make_app(*argv)
+
+    async def scenario():
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.press("w")
+            await settle(app, pilot, runner, 2.0)
+            errors = [e.text for e in runner.events if e.level == "error"]
+            assert len(errors) == 1, errors
+            assert "slam.action_model" in errors[0] and "action_model.py" in errors[0]
+            assert ("still the stub" in errors[0]) == (submission is None)
+            assert runner.snapshot.task == "stopped"
+            assert runner.snapshot.students == ("slam.action_model",)
+            await pilot.press("w")   # the UI and the rest of the stack still work
+            await settle(app, pilot, runner, 1.0)
+            assert runner.snapshot.command.trans_v > 0
+            await pilot.press("q")
+        assert app.return_code == 0
+
+    asyncio.run(scenario())
+
+
+def test_help_screen_lists_the_keys():
+    app, runner = make_app()
+
+    async def scenario():
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.press("question_mark")
+            await pilot.pause()
+            assert isinstance(app.screen, HelpScreen)
+            keys = dict(app.screen.rows)
+            assert "square" in keys["s"] and "exploration" in keys["e"] and "goal" in keys["g"]
+            assert keys["q"] == "quit"
+            await pilot.press("escape")
+            await pilot.pause()
+            assert app.screen is app.screen_stack[0]
+
+    asyncio.run(scenario())
