@@ -90,18 +90,28 @@ def run(args: argparse.Namespace) -> int:
     mapping_ms = _median_ms(map_update, args.repeats)
     field_ms = _median_ms(lambda: sensor.build_field(work, params), args.repeats)
     overhead = mapping_ms + field_ms
-    counts = np.array(COUNTS, dtype=float)
-    times = np.array([update_ms[str(c)] for c in COUNTS])
-    # linear in N beyond the measured points: per-particle cost from the two largest counts
-    slope = (times[-1] - times[-2]) / (counts[-1] - counts[-2])
+    # the largest count at 10 Hz: keep doubling past the table until the update (plus mapping and
+    # the score-field rebuild) exceeds 100 ms, then interpolate between the last two measurements
     budget = 100.0 - overhead
-    if times[-1] <= budget:
-        max_particles = int(counts[-1] + (budget - times[-1]) / max(slope, 1e-9))
+    measured = [(float(c), update_ms[str(c)]) for c in COUNTS]
+    count = COUNTS[-1]
+    while measured[-1][1] <= budget and count < 400_000:
+        count *= 2
+        filt = pf.ParticleFilter(action, sensor, resampling, pf.FilterParams(particles=count), rng)
+        filt.initialize_at(prev_odo, std=(0.05, 0.05, 0.05))
+        measured.append((float(count), _median_ms(lambda: filt.update(prev_odo, odo, local, field), 5)))
+    below = [(c, t) for c, t in measured if t <= budget]
+    above = [(c, t) for c, t in measured if t > budget]
+    if not below:
+        max_particles = 0
+    elif not above:
+        max_particles = int(below[-1][0])
     else:
-        below = counts[times <= budget]
-        max_particles = int(below.max()) if below.size else 0
+        (c0, t0), (c1, t1) = below[-1], above[0]
+        max_particles = int(c0 + (c1 - c0) * (budget - t0) / max(t1 - t0, 1e-9)) if c1 > c0 else int(c0)
     result = {"update_ms": update_ms, "mapping_ms": mapping_ms, "score_field_ms": field_ms,
-              "max_particles_10hz": max_particles, "beams": int(local.shape[0])}
+              "max_particles_10hz": max_particles, "beams": int(local.shape[0]),
+              "extended_ms": {str(int(c)): t for c, t in measured[len(COUNTS):]}}
     if not args.no_replay:
         result["replay"] = _replay(robot, registry)
     print_json(result)

@@ -49,10 +49,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--truth", default=m.TRUE_POSE, help="truth channel: TRUE_POSE (default) or SLAM_POSE")
     parser.add_argument("--pose-channel", default=m.SLAM_POSE,
                         help="poses for mapping mode (default SLAM_POSE)")
+    parser.add_argument("--odometry", choices=(m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY), default=None,
+                        help="the action model's input: the log's ODOMETRY (default when present) or "
+                             "MBOT_ENCODERS integrated here (gyrodometry with MBOT_IMU)")
+    parser.add_argument("--hit", type=int, default=3, help="log-odds added at a hit (default 3)")
+    parser.add_argument("--miss", type=int, default=1, help="log-odds removed along a ray (default 1)")
     parser.add_argument("--start", default="0,0,0",
-                        help="start pose x,y,theta or 'uniform' (localization; default 0,0,0)")
+                        help="start pose x,y,theta, 'truth' (the truth channel's pose at the first "
+                             "scan: a simulator recording's map frame) or 'uniform' (localization "
+                             "over the map's free space); default 0,0,0")
     parser.add_argument("--sensor-model", choices=("likelihood_field", "endpoint"),
                         default="endpoint", help="sensor model: the report's endpoint log-odds model (default) or a likelihood field")
+    parser.add_argument("--resolution", type=float, default=0.05, metavar="M",
+                        help="cell size of the map built by mapping/action/slam (default 0.05 m)")
+    parser.add_argument("--map-size", type=float, default=10.0, metavar="M",
+                        help="side of the square map built, centred on the origin (default 10 m)")
     parser.add_argument("--out", metavar="DIR", help="write poses.csv, slam.log and map.map here")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_stack_options(parser)
@@ -66,9 +77,18 @@ def detect_preset(source: ReplaySource) -> str | None:
     return None
 
 
-def _start(text: str):
+def _start(text: str, source: ReplaySource | None = None, truth_channel: str = m.TRUE_POSE):
     if text.strip().lower() == "uniform":
         return "uniform"
+    if text.strip().lower() == "truth":
+        from mbot_lab.metrics import interpolate_trajectory
+
+        truth = _trajectory(source, truth_channel)
+        first_scan = next(u for u, ch, _ in source.events if ch == m.LIDAR)
+        if truth.shape[0] < 2:
+            raise MbotLabError(f"--start truth: the log has no {truth_channel} poses")
+        at = np.clip([first_scan], truth[0, 0], truth[-1, 0])
+        return tuple(float(v) for v in interpolate_trajectory(truth, at)[0][0])
     try:
         values = [float(v) for v in text.split(",")]
         if len(values) != 3:
@@ -99,6 +119,10 @@ def run(args: argparse.Namespace) -> int:
     if m.LIDAR not in channels:
         raise MbotLabError(f"{args.log} has no LIDAR messages to replay")
     odometry_channel = next((c for c in (m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY) if c in channels), None)
+    if args.odometry is not None:
+        if args.odometry not in channels:
+            raise MbotLabError(f"{args.log} has no {args.odometry} messages")
+        odometry_channel = args.odometry
     if odometry_channel is None and args.mode != "mapping":
         raise MbotLabError(f"{args.log} has neither ODOMETRY nor MBOT_ENCODERS for the action model")
     pose_channel = args.pose_channel
@@ -114,7 +138,12 @@ def run(args: argparse.Namespace) -> int:
         raise MbotLabError("localization mode needs --map MAP")
     config = SlamConfig(mode=args.mode, particles=args.particles, seed=args.seed,
                         pose_channel=pose_channel, odometry_channel=odometry_channel or m.ODOMETRY,
-                        start=_start(args.start), sensor=SensorParams(model=args.sensor_model))
+                        start=_start(args.start, source, args.truth), sensor=SensorParams(model=args.sensor_model),
+                        map_size_m=args.map_size, meters_per_cell=args.resolution,
+                        mapping=registry.load("slam.mapping").MappingParams(hit=args.hit, miss=args.miss),
+                        use_gyro=m.MBOT_IMU in channels)
+    if not (0.005 <= args.resolution <= 1.0) or args.map_size <= args.resolution:
+        raise MbotLabError("--resolution must be within [0.005, 1] m and smaller than --map-size")
     node = SlamNode(config, robot=robot, registry=registry, grid=grid)
     bus = Bus()
     writer = None
@@ -153,9 +182,12 @@ def run(args: argparse.Namespace) -> int:
         result.update({"rmse": {"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},
                        "time_offset_s": score.time_offset_s, "alignment": list(score.transform),
                        "scored_poses": score.samples})
-        if odometry_channel in (m.ODOMETRY, m.MBOT_ODOMETRY):
+        if odometry_channel in (m.ODOMETRY, m.MBOT_ODOMETRY) and args.mode != "mapping":
+            # odometry alone, started at the same pose as the estimate: the baseline SLAM must beat
             odo = _trajectory(source, odometry_channel)
-            base = score_trajectory(np.column_stack((estimate[:, 0], _interp(odo, estimate[:, 0]))), truth)
+            start = config.start if not isinstance(config.start, str) else (0.0, 0.0, 0.0)
+            dead_reckoning = _from_start(start, _interp(odo, estimate[:, 0]))
+            base = score_trajectory(np.column_stack((estimate[:, 0], dead_reckoning)), truth)
             result["odometry_rmse"] = {"raw": base.raw.as_dict(), "aligned": base.aligned.as_dict()}
     else:
         result["rmse"] = None
@@ -185,6 +217,19 @@ def _interp(trajectory: np.ndarray, utimes: np.ndarray) -> np.ndarray:
     return interpolate_trajectory(trajectory, clipped)[0]
 
 
+def _from_start(start, odometry: np.ndarray) -> np.ndarray:
+    """(K, 3) odometry poses (frame: the odometry's first pose) moved onto `start` (3,)."""
+    first = odometry[0]
+    c0, s0 = np.cos(first[2]), np.sin(first[2])
+    dx, dy = odometry[:, 0] - first[0], odometry[:, 1] - first[1]
+    local = np.column_stack((c0 * dx + s0 * dy, -s0 * dx + c0 * dy))
+    c, s = np.cos(start[2]), np.sin(start[2])
+    return np.column_stack((start[0] + c * local[:, 0] - s * local[:, 1],
+                            start[1] + s * local[:, 0] + c * local[:, 1],
+                            np.arctan2(np.sin(odometry[:, 2] - first[2] + start[2]),
+                                       np.cos(odometry[:, 2] - first[2] + start[2]))))
+
+
 def _print_text(result: dict) -> None:
     print(f"{result['log']}: mode {result['mode']}, {result['scans']} scans, preset {result['preset']}, "
           f"{result['wall_s']:.2f} s ({result['realtime_factor']:.1f}x real time)")
@@ -194,6 +239,10 @@ def _print_text(result: dict) -> None:
             print(f"  RMSE vs {result['truth']} {kind:7s}: x {r['x']:.4f} m  y {r['y']:.4f} m  "
                   f"position {r['position']:.4f} m  theta {r['theta']:.4f} rad")
         print(f"  time offset {result['time_offset_s']:+.3f} s")
+        if "odometry_rmse" in result:
+            for kind in ("raw", "aligned"):
+                r = result["odometry_rmse"][kind]
+                print(f"  odometry alone {kind:7s}: position {r['position']:.4f} m  theta {r['theta']:.4f} rad")
     elif result.get("warning"):
         print(f"  {result['warning']}")
     if "map" in result:

@@ -50,6 +50,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
                          "run until Ctrl-C (or --seconds).")
     emu.add_argument("--legacy", action="store_true", help="emulate the F22–W23 Pico firmware")
     emu.add_argument("--no-lidar", action="store_true", help="no RPLidar emulator")
+    emu.add_argument("--world", default=None, metavar="NAME",
+                     help="simulator world the lidar sees (default: a 4 m × 3 m room)")
+    emu.add_argument("--kinematic", action="store_true",
+                     help="an ideal robot instead of the simulator's motors and controllers")
     emu.add_argument("--garble", type=float, default=0.0, metavar="P",
                      help="probability that a byte the Pico sends is corrupted")
     emu.add_argument("--seconds", type=float, default=None, metavar="S", help="stop after S seconds")
@@ -75,10 +79,14 @@ def run_monitor(args: argparse.Namespace) -> int:
         bad = {k: int(v) for k, v in errors.items() if v}
         print(f"{printer.count} messages; errors: {bad or 'none'}", flush=True)
     if printer.count == 0:
-        hint = (" (only garbage: is this the Pico's debug port, or the other firmware "
-                "generation? try the other /dev/ttyACM* or --legacy)" if errors["garbage_bytes"]
-                else "")
-        print(f"mbot-lab: no messages decoded from {args.port}{hint}", file=sys.stderr)
+        if errors["wrong_size"] or errors["unknown_topic"]:
+            hint = ("frames arrived, but of the other firmware generation? try "
+                    f"{'without' if args.legacy else 'with'} --legacy")
+        elif errors["garbage_bytes"]:
+            hint = "only garbage arrived: is this the Pico's debug port? try the other /dev/ttyACM*"
+        else:
+            hint = "nothing arrived: is the Pico flashed with the MBot firmware and powered?"
+        print(f"mbot-lab: no messages decoded from {args.port} ({hint})", file=sys.stderr)
         return 1
     return 0
 
@@ -155,7 +163,8 @@ def run_emulate(args: argparse.Namespace) -> int:
     from mbot_lab.link.emulator import EmulatedRobot
 
     robot = robot_from_args(args)
-    emu = EmulatedRobot(robot, legacy=args.legacy, lidar=not args.no_lidar, garble=args.garble)
+    emu = EmulatedRobot(robot, legacy=args.legacy, lidar=not args.no_lidar, world=args.world,
+                        garble=args.garble, dynamics="kinematic" if args.kinematic else "sim")
     with emu:
         print(f"Pico ({'legacy' if args.legacy else 'MBot Classic'} firmware): {emu.serial_path}")
         if emu.lidar_path:

@@ -3,11 +3,16 @@ optionally record every channel — TRUE_POSE included — to an LCM log that `m
 and `mbot-lab replay` read.
 
     mbot-lab sim --world obstacles --seed 0 --duration 120 --record obstacles.log
+    mbot-lab sim --world small-dungeon --task explore --seed 0 --json
+
+`--task explore` runs the full stack (SLAM, exploration, A*, motion controller) until exploration
+ends or the time limit (`--duration`, default 900 s): `mbot_lab.planning.explore_sim`.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 from mbot_lab.bus import Bus
@@ -22,29 +27,43 @@ def configure(parser: argparse.ArgumentParser) -> None:
     from mbot_lab.sim.options import add_sim_options
 
     add_sim_options(parser)
-    parser.add_argument("--duration", type=float, default=30.0, metavar="S",
-                        help="simulated seconds (default: 30)")
+    parser.add_argument("--task", choices=("drive", "explore"), default="drive",
+                        help="drive: the route or stand still (default); explore: the full stack "
+                             "explores and returns home")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="simulated seconds (default: 30; explore: the time limit, 900)")
     parser.add_argument("--record", metavar="LOG", help="write every channel to this LCM log")
     parser.add_argument("--drive", choices=("route", "still"), default=None,
                         help="follow the world's route with the motion controller on odometry "
                              "(default when the world has one), or stand still")
     parser.add_argument("--no-lidar", action="store_true", help="switch the lidar off")
+    parser.add_argument("--lidar-rate", type=float, metavar="HZ", default=None,
+                        help="lidar revolutions per second (RPLidar A1: 5.5 default, up to 10)")
+    parser.add_argument("--world-odometry", action="store_true",
+                        help="start ODOMETRY at the start pose (world frame) instead of the origin")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
     add_stack_options(parser)
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
     from mbot_lab.control.motion_node import MotionControllerNode
+    from mbot_lab.sim.options import sim_kwargs
     from mbot_lab.sim.recorder import Recorder
     from mbot_lab.sim.routes import route_path, to_start_frame
-    from mbot_lab.sim.options import sim_kwargs
     from mbot_lab.sources.sim import SimSource
 
+    if args.task == "explore":
+        return _explore(args)
+    args.duration = 30.0 if args.duration is None else args.duration
     if args.duration <= 0:
         raise MbotLabError(f"--duration must be positive, got {args.duration}")
-    sim = SimSource(args.world, lidar=not args.no_lidar, **sim_kwargs(args))
+    kwargs = sim_kwargs(args)
+    if args.lidar_rate is not None:
+        if not 1.0 <= args.lidar_rate <= 20.0:
+            raise MbotLabError(f"--lidar-rate must be between 1 and 20 Hz, got {args.lidar_rate}")
+        robot = kwargs["robot"]
+        kwargs["robot"] = robot.replace(lidar=dataclasses.replace(robot.lidar, rate_hz=args.lidar_rate))
+    sim = SimSource(args.world, lidar=not args.no_lidar, world_odometry=args.world_odometry, **kwargs)
     bus = Bus()
     sim.attach(bus)
     drive = args.drive or ("route" if len(sim.world.route) else "still")
@@ -55,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     node = lap = None
     if drive == "route":
         node = MotionControllerNode(bus, registry=sim.registry)
-        lap = to_start_frame(route_path(sim.world.route), sim.start_pose)
+        lap = to_start_frame(route_path(sim.world.route), sim.odometry_origin)
         node.follow(lap)
     end = int(round(args.duration * 1e6))
     laps = 0
@@ -90,4 +109,23 @@ def run(args: argparse.Namespace) -> int:
               f"{summary['odometry_drift_m'] * 1000:.1f} mm")
         if recorder:
             print(f"  wrote {recorder.count} events to {args.record}")
+    return 0
+
+
+def _explore(args: argparse.Namespace) -> int:
+    from mbot_lab.commands._options import registry_from_args
+    from mbot_lab.planning.explore_sim import run_exploration
+
+    limit = 900.0 if args.duration is None else args.duration
+    if limit <= 0:
+        raise MbotLabError(f"--duration must be positive, got {args.duration}")
+    result = run_exploration(args.world, seed=args.seed, time_limit_s=limit,
+                             registry=registry_from_args(args))
+    if args.json:
+        print_json(result)
+    else:
+        print(f"explore {result['world']} seed {result['seed']}: explored "
+              f"{result['explored_fraction'] * 100:.1f} %, return error "
+              f"{result['return_error_m'] * 100:.1f} cm, {result['sim_time_s']:.0f} s simulated "
+              f"in {result['wall_s']:.0f} s, {result['distance_m']:.1f} m driven")
     return 0

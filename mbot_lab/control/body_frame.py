@@ -17,10 +17,11 @@ from mbot_lab.control.pid import PID, PIDGains
 __all__ = ["DEFAULT_FORWARD_GAINS", "DEFAULT_TURN_GAINS", "BodyFrameController"]
 
 DEFAULT_FORWARD_GAINS = PIDGains(kp=0.1, ki=1.0, kd=0.0, tf=0.04, out_min=-0.3, out_max=0.3,
-                                 integral_limit=0.1, integral_band=0.03)
-"""Correction [m/s] per m/s of forward-speed error."""
+                                 integral_limit=0.1, integral_band=0.05)
+"""Correction [m/s] per m/s of forward-speed error (tuned on the simulator, in the form of the
+report's Table I; see `control.wheel_speed`)."""
 DEFAULT_TURN_GAINS = PIDGains(kp=0.1, ki=1.0, kd=0.0, tf=0.04, out_min=-1.0, out_max=1.0,
-                              integral_limit=0.2, integral_band=0.2)
+                              integral_limit=0.2, integral_band=0.5)
 """Correction [rad/s] per rad/s of turn-rate error."""
 
 

@@ -16,10 +16,11 @@ from mbot_lab.control.pid import PID, PIDGains
 __all__ = ["DEFAULT_WHEEL_GAINS", "WheelSpeedController"]
 
 DEFAULT_WHEEL_GAINS = PIDGains(kp=0.3, ki=3.0, kd=0.0, tf=0.04, out_min=-1.0, out_max=1.0,
-                               integral_limit=0.05, integral_band=0.03)
+                               integral_limit=0.05, integral_band=0.08)
 """Duty per m/s of speed error, tuned on the simulated MBot at the 25 Hz loop: the calibrated
 feed-forward does the step, the PI loop removes what the calibration misses (5 % overshoot,
-0.1 s settling, 0.2 % steady-state error on a 0.5 m/s step; `mbot-lab step-test`)."""
+0.1 s settling, 0.2 % steady-state error on a 0.5 m/s step; `mbot-lab step-test`). The report's
+Table I numbers were not in the material available to us; these take their place in the same form."""
 
 
 class WheelSpeedController:

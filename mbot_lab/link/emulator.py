@@ -52,7 +52,7 @@ class PtyCable:
     """One end for the device (``master`` fd), one path for the host (a symlink to the slave)."""
 
     def __init__(self, name: str) -> None:
-        self._dir = tempfile.mkdtemp(prefix="mbot-lab-emu-")
+        self._dir = tempfile.mkdtemp(prefix=f"mbot-lab-emu-{os.getpid()}-")
         self.path = os.path.join(self._dir, name)
         self.master: int | None = None
         self._slave: int | None = None
@@ -250,6 +250,62 @@ class DiffDriveModel:
         return Pose2D(self.x, self.y, self.theta)
 
 
+class SimDynamics:
+    """The simulator's robot: its firmware loop (`mbot_lab.sim.pico.SimPico`, with the reference
+    controllers and odometry from the registry), its motor models (dead band, saturation, lag,
+    left/right mismatch: `mbot_lab.sim.motors`) and its encoders (`mbot_lab.sim.sensors`).
+
+    The pose is integrated from the motors' surface speeds like `DiffDriveModel` (no walls).
+    """
+
+    def __init__(self, robot: RobotConfig, pose: Pose2D, *, registry=None, motors=None) -> None:
+        from mbot_lab.components import REFERENCE
+        from mbot_lab.sim.motors import Motor, MotorPair
+        from mbot_lab.sim.pico import SimPico
+        from mbot_lab.sim.sensors import Encoders
+
+        self.robot = robot
+        self.outbox: list[tuple[str, object]] = []
+        self.pico = SimPico(robot, lambda channel, msg: self.outbox.append((channel, msg)),
+                            registry=registry or REFERENCE)
+        pair = motors or MotorPair()
+        self.left, self.right = Motor(pair.left), Motor(pair.right)
+        self.encoders = Encoders(robot)
+        self.kinematics = DiffDriveModel(robot, pose)
+
+    def command(self, mode: str, value: tuple[float, float], pico_us: int) -> None:
+        from mbot_lab import messages as m
+
+        a, b = float(value[0]), float(value[1])
+        if mode == "vel":
+            self.pico.command_velocity(m.MotorCommand(pico_us, a, b), pico_us)
+        elif mode == "pwm":
+            self.pico.command_pwm(m.WheelDuty(pico_us, a, b), pico_us)
+        else:
+            self.pico.command_wheel_speeds(m.WheelSpeeds(pico_us, a, b), pico_us)
+
+    def step(self, dt: float, pico_us: int, motors_on: bool) -> list[tuple[str, object]]:
+        """One control tick; the firmware loop's messages (stamped with Pico time)."""
+        from mbot_lab import messages as m
+
+        r = self.robot
+        v_left, v_right = self.left.step(dt), self.right.step(dt)
+        self.encoders.turn(v_left / r.wheel_radius_left, v_right / r.wheel_radius_right, dt)
+        self.kinematics.v_left, self.kinematics.v_right = v_left, v_right
+        self.kinematics.step(dt)
+        omega = (v_right - v_left) / r.wheelbase
+        imu = m.Imu(pico_us, np.array([0.0, 0.0, omega]), np.array([0.0, 0.0, 9.80665]),
+                    np.array([0.0, 0.0, self.kinematics.theta]))
+        self.outbox.clear()
+        duties = self.pico.tick(pico_us, self.encoders.read(), imu)
+        self.left.duty, self.right.duty = duties if motors_on else (0.0, 0.0)
+        return list(self.outbox)
+
+    @property
+    def wheel_speeds(self) -> tuple[float, float]:
+        return self.left.speed, self.right.speed
+
+
 class PicoEmulator(_Device):
     """The Pico firmware on a pty.
 
@@ -259,18 +315,25 @@ class PicoEmulator(_Device):
         watchdog: [s] without TIMESYNC after which the motors stop (MBOT_TIMEOUT_US = 1 s).
         garble: probability that an outgoing byte is replaced by a random one.
         pose: the robot's start pose.
+        dynamics: ``"sim"`` — the simulator's firmware loop, motors and encoders (`SimDynamics`);
+            ``"kinematic"`` — the ideal `DiffDriveModel` (exact, for tests of the link itself).
     """
 
     def __init__(self, robot: RobotConfig | None = None, *, legacy: bool = False,
                  watchdog: float = 1.0, garble: float = 0.0, seed: int = 0,
-                 pose: Pose2D = Pose2D(0.0, 0.0, 0.0), name: str = "mbot_lcm") -> None:
+                 pose: Pose2D = Pose2D(0.0, 0.0, 0.0), name: str = "mbot_lcm",
+                 dynamics: str = "sim", registry=None) -> None:
         super().__init__(name, garble=garble, seed=seed)
         self.robot = robot or RobotConfig()
         self.legacy = legacy
         self.topics = table(legacy)
         self.period = 1.0 / self.robot.control_rate_hz
         self.watchdog = watchdog
-        self.model = DiffDriveModel(self.robot, pose)
+        if dynamics not in ("sim", "kinematic"):
+            raise ValueError(f"unknown dynamics {dynamics!r}: 'sim' or 'kinematic'")
+        self.dynamics = dynamics
+        self.sim = SimDynamics(self.robot, pose, registry=registry) if dynamics == "sim" else None
+        self.model = self.sim.kinematics if self.sim is not None else DiffDriveModel(self.robot, pose)
         self.decoder = MessageDecoder(self.topics)
         self.received: Counter[str] = Counter()
         """Messages received from the host, by topic name."""
@@ -291,7 +354,10 @@ class PicoEmulator(_Device):
 
     @property
     def wheel_speeds(self) -> tuple[float, float]:
+        """Surface speeds of the wheels [m/s]."""
         with self.lock:
+            if self.sim is not None:
+                return self.sim.wheel_speeds
             return self.model.v_left, self.model.v_right
 
     def _pico_us(self) -> int:
@@ -341,6 +407,9 @@ class PicoEmulator(_Device):
     def _on_tick(self, now: float) -> None:
         if now - self._last_sync > self.watchdog:
             self.comms_ok = False
+        if self.sim is not None:
+            self._sim_tick()
+            return
         self.model.set_wheels(*(self._wheel_targets() if self.comms_ok else (0.0, 0.0)))
         dt = self.period
         d_left, d_right = self.model.step(dt)
@@ -351,6 +420,34 @@ class PicoEmulator(_Device):
         delta_time = utime - self._last_utime if self._last_utime else int(dt * 1e6)
         self._last_utime = utime
         self.send(b"".join(self._frames(utime, d_left, d_right, delta_time)))
+
+    # Channel of the simulated firmware loop → topic name on the wire.
+    _SIM_TOPICS = {"MBOT_ENCODERS": "MBOT_ENCODERS", "ODOMETRY": "MBOT_ODOMETRY",
+                   "MBOT_IMU": "MBOT_IMU", "MBOT_VEL": "MBOT_VEL", "MBOT_MOTOR_VEL": "MBOT_MOTOR_VEL",
+                   "MBOT_MOTOR_PWM": "MBOT_MOTOR_PWM"}
+    _SIM_TOPICS_LEGACY = {"MBOT_ENCODERS": "MBOT_ENCODERS", "ODOMETRY": "ODOMETRY",
+                          "MBOT_IMU": "MBOT_IMU"}
+
+    def _sim_tick(self) -> None:
+        import dataclasses
+
+        pico_us = self._pico_us()
+        # The firmware holds its last command for as long as TIMESYNC keeps coming (and across
+        # a watchdog stop); the simulated loop expects it repeated, so repeat it.
+        self.sim.command(self.mode, self.command, pico_us)
+        out = self.sim.step(self.period, pico_us, self.comms_ok)
+        if not self.comms_ok:
+            return
+        names = self._SIM_TOPICS_LEGACY if self.legacy else self._SIM_TOPICS
+        frames = []
+        for channel, msg in out:
+            name = names.get(channel)
+            if name is None:
+                continue
+            topic = self.topics[name]
+            msg = dataclasses.replace(msg, utime=pico_us + self._offset)
+            frames.append(encode_message(topic, topic.from_message(msg, self.robot)))
+        self.send(b"".join(frames))
 
     def _integrate_odometry(self, d_left: int, d_right: int) -> None:
         r = self.robot
@@ -401,6 +498,14 @@ def box_world(width: float = 4.0, height: float = 3.0) -> np.ndarray:
     walls += [(bx - s, by - s, bx + s, by - s), (bx + s, by - s, bx + s, by + s),
               (bx + s, by + s, bx - s, by + s), (bx - s, by + s, bx - s, by - s)]
     return np.asarray(walls, dtype=float)
+
+
+def world_walls(world) -> np.ndarray:
+    """The edges of a simulator world's wall rectangles (`mbot_lab.sim.worlds.World`), (4K, 4)."""
+    rects = world.rectangles()
+    x0, y0, x1, y1 = rects.T
+    return np.concatenate([np.stack(edge, axis=1) for edge in (
+        (x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0))])
 
 
 def raycast(origin_x: float, origin_y: float, directions: np.ndarray, walls: np.ndarray,
@@ -538,11 +643,26 @@ class RplidarEmulator(_Device):
 
 class EmulatedRobot:
     """A Pico emulator and an RPLidar emulator that sees the Pico's robot: ``with EmulatedRobot()
-    as robot: SerialSource(robot.serial_path, robot.lidar_path)``."""
+    as robot: SerialSource(robot.serial_path, robot.lidar_path)``.
+
+    Args:
+        world: a simulator world (name or path, `mbot_lab.sim.worlds.load_world`): the lidar sees
+            its walls and the robot starts at its start pose. Default: `box_world()` at the origin.
+        walls: explicit (M, 4) wall segments instead.
+        pico_options: passed to `PicoEmulator` (dynamics, garble, watchdog, ...).
+    """
 
     def __init__(self, robot: RobotConfig | None = None, *, legacy: bool = False,
-                 lidar: bool = True, walls: np.ndarray | None = None, **pico_options) -> None:
+                 lidar: bool = True, world: str | None = None, walls: np.ndarray | None = None,
+                 **pico_options) -> None:
         self.robot = robot or RobotConfig()
+        self.world = None
+        if world is not None:
+            from mbot_lab.sim.worlds import load_world
+
+            self.world = load_world(world)
+            walls = world_walls(self.world) if walls is None else walls
+            pico_options.setdefault("pose", self.world.start)
         self.pico = PicoEmulator(self.robot, legacy=legacy, **pico_options)
         self.lidar = (RplidarEmulator(lambda: self.pico.true_pose, walls=walls,
                                       rate_hz=self.robot.lidar.rate_hz,

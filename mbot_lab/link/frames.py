@@ -38,6 +38,7 @@ ERROR_KINDS = (
     "too_long",             # a length above the decoder's limit (a corrupt header, surely)
     "bad_checksum",         # checksum over topic + payload wrong
     "truncated",            # the input ended inside a frame (see FrameDecoder.flush)
+    "overlapped",           # a chance-valid frame that overlaps a real one (the real one wins)
     "unknown_topic",        # a well-formed frame of a topic not in the table
     "wrong_size",           # a well-formed frame whose payload size does not match its topic
 )
@@ -158,12 +159,45 @@ class FrameDecoder:
                 self._reject("bad_checksum")
                 pos += 1
                 continue
+            rival = self._rival(buf, pos, end, final)
+            if rival is None:
+                break  # a frame starting inside this one is not complete yet: wait for it
+            if rival:
+                self._reject("overlapped")
+                pos += 1
+                continue
             out.append(Frame(topic, bytes(body[2:])))
             self.frames += 1
             self._quiet = 0
             pos = end
         del buf[:pos]
         return out
+
+    def _rival(self, buf: bytearray, pos: int, end: int, final: bool) -> bool | None:
+        """Does a valid frame start inside the frame at [pos, end) and run past its end?
+
+        With a one-byte checksum, 1 in 256 cut-off frames followed by a real frame "validates"
+        with the real frame's first bytes as its tail. The real frame is then the one that starts
+        inside and ends outside; it wins. None: a candidate rival is still incomplete.
+        """
+        q = buf.find(b"\xff\xfe", pos + 1, end)
+        while q >= 0:
+            if len(buf) - q < HEADER_LEN:
+                if not final:
+                    return None
+            elif checksum(buf[q + 2:q + 4]) == buf[q + 4]:
+                length = buf[q + 3] * 256 + buf[q + 2]
+                topic = buf[q + 6] * 256 + buf[q + 5]
+                known = self.sizes is None or self.sizes.get(topic) == length
+                q_end = q + HEADER_LEN + length + FOOTER_LEN
+                if known and length <= self.max_payload and q_end > end:
+                    if q_end > len(buf):
+                        if not final:
+                            return None
+                    elif checksum(buf[q + 5:q_end - 1]) == buf[q_end - 1]:
+                        return True
+            q = buf.find(b"\xff\xfe", q + 1, end)
+        return False
 
     def flush(self) -> list[Frame]:
         """End of input: give up on a frame still waiting for bytes and decode what follows it."""

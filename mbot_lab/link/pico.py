@@ -138,6 +138,8 @@ class PicoLink:
         except (serial.SerialException, OSError) as exc:
             self._drop(exc)
             return []
+        if not data and timeout and fd is None:
+            time.sleep(timeout)  # a URL port cannot be waited on
         return self.decoder.feed(data) if data else []
 
     @property

@@ -126,18 +126,23 @@ class ScanAssembler:
         self._started = False
         self._t_start: int | None = None
         self._last_count = 0
+        self._last_angle = 0.0
 
     def add(self, nodes, now_us: int) -> list[LidarScan]:
         """Add parsed nodes received at `now_us`; the scans of the revolutions they completed.
 
         A start bit opens a new revolution only where one can begin: at a sensor angle below 90°,
-        once the current turn has at least 3/4 of the previous turn's beams. A corrupted byte
-        that fakes a start bit in mid-turn is ignored instead of splitting the turn in two.
+        once the current turn has at least 90 % of the previous turn's beams. A corrupted byte
+        that fakes a start bit in mid-turn is ignored instead of splitting the turn in two; a
+        start bit lost to corruption is made up for by the angle wrapping from above 270° to
+        below 90°.
         """
         scans = []
         for start, quality, angle, dist in nodes:
-            if start and angle < 90.0 and (not self._started
-                                           or len(self._nodes) >= 0.75 * self._last_count):
+            wrapped = self._last_angle > 270.0 and angle < 90.0
+            self._last_angle = angle
+            if ((start or wrapped) and angle < 90.0
+                    and (not self._started or len(self._nodes) >= 0.9 * self._last_count)):
                 if self._started and len(self._nodes) >= self.min_beams:
                     scans.append(self._pack(now_us))
                     self._last_count = len(self._nodes)
@@ -155,6 +160,7 @@ class ScanAssembler:
         self._started = False
         self._t_start = None
         self._last_count = 0
+        self._last_angle = 0.0
 
     def _pack(self, now_us: int) -> LidarScan:
         nodes = np.asarray(self._nodes, dtype=float)
@@ -235,8 +241,13 @@ class RplidarDriver:
                                opener=self.opener)
         self.path = path
         self._lost_at = None
-        self._motor(True)
-        self._restart_scan(count=False)
+        try:
+            self._motor(True)
+            self._restart_scan(count=False)
+        except (serial.SerialException, OSError) as exc:
+            self.stop()
+            raise SerialPortError(f"cannot start the RPLidar on {path}: "
+                                  f"{str(exc).splitlines()[0]}") from None
 
     def stop(self) -> None:
         """Stop the scan and the motor, release the port."""
@@ -277,10 +288,12 @@ class RplidarDriver:
             if timeout and fd is not None:
                 select.select([fd], [], [], timeout)
             data = self._port.read(65536)
+            return self._process(data, time.monotonic())
         except (serial.SerialException, OSError) as exc:
             self._drop(exc)
             return []
-        now = time.monotonic()
+
+    def _process(self, data: bytes, now: float) -> list[LidarScan]:
         if self._state == "descriptor":
             self._desc += data
             if len(self._desc) < len(SCAN_DESCRIPTOR):

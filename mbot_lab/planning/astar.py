@@ -257,6 +257,9 @@ def plan_cells(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
         The cells [(row, col), ...] from start to goal inclusive, consecutive cells adjacent, of
         minimal length (straight step 1, diagonal √2); None when start or goal is outside the grid
         or blocked, or they are not connected.
+
+    The per-grid preparation (components, jump tables: a few ms on a 300 × 300 grid) is memoised
+    on the grid's contents for the last 8 grids, so planning again on the same map skips it.
     """
     blocked = np.asarray(blocked, dtype=bool)
     rows, cols = blocked.shape
@@ -292,7 +295,6 @@ def _jps(index: _GridIndex, start, goal):
     s = index.flat(start)
     t = index.flat(goal)
     tr, tc = divmod(t, wp)
-    k_sqrt2 = SQRT2 - 1.0
 
     def h(node):
         r, c = divmod(node, wp)
@@ -343,7 +345,7 @@ def _jps(index: _GridIndex, start, goal):
     closed = set()
     heap = [(h(s), 0.0, s, None)]
     while heap:
-        f, g, node, direction = heapq.heappop(heap)
+        _, g, node, direction = heapq.heappop(heap)
         if node == t:
             break
         if (node, direction) in closed or g > g_best[node] + 1e-9:

@@ -31,7 +31,7 @@ every decision for the UI.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -56,7 +56,8 @@ class ExplorationParams:
     """Settings of the explorer.
 
     Args:
-        planner: PlannerParams for the paths (unknown cells are always treated as blocked).
+        planner: PlannerParams for the paths (unknown cells are always treated as blocked; default
+            the planner's, with pruning Δs 1.0 m, Δθ 0.8 rad).
         min_frontier_size: frontiers with fewer cells are ignored (noise) [cells].
         candidate_radius: candidate goals lie within this of a frontier cell [m].
         min_goal_distance: candidates closer to the robot are skipped (no progress) [m].
@@ -64,16 +65,21 @@ class ExplorationParams:
         home_tolerance: the return home is complete within this distance [m].
         gone_fraction: the target frontier is gone when fewer of its cells are still frontier.
         size_bonus: metres of path cost one frontier cell is worth when ranking frontiers.
+        stall_time: a target the robot has not come closer to for this long counts as reached
+            (the controller stopped short of it) [s of message time].
+        home_attempts: plans home before giving up on getting within home_tolerance.
     """
 
     planner: object = None
-    min_frontier_size: int = 4
+    min_frontier_size: int = 8
     candidate_radius: float = 0.3
     min_goal_distance: float = 0.2
     reach_tolerance: float = 0.1
     home_tolerance: float = 0.03
     gone_fraction: float = 0.3
     size_bonus: float = 0.0
+    stall_time: float = 6.0
+    home_attempts: int = 3
 
 
 @dataclass
@@ -100,7 +106,10 @@ class Explorer:
         self._astar = self.registry.load("planning.astar")
         self._frontiers = self.registry.load("planning.frontiers")
         self._distance = self.registry.load("planning.obstacle_distance")
-        base = self.params.planner or self._astar.PlannerParams()
+        # Longer pruning than the report's 0.2 m by default: every waypoint costs the RTR
+        # controller a stop and two turns, and every kept segment is checked clear of blocked cells.
+        base = self.params.planner or replace(self._astar.PlannerParams(), prune_distance=1.0,
+                                              prune_angle=0.8)
         self.planner_params = replace(base, unknown_is_blocked=True)
         self.state = WAITING
         self.reason = "waiting for the first map and pose"
@@ -111,6 +120,10 @@ class Explorer:
         self.skipped_count = 0       # frontiers left out: reached once and still there
         self.unreachable_count = 0
         self.plans = 0
+        self.frontier_cells = np.zeros((0, 2), dtype=np.int64)   # of the last decision
+        self._progress = (None, 0)       # (pose when the robot last moved, utime then)
+        self._home_plans = 0
+        self._planner = None
 
     # -- the decision -------------------------------------------------------------------------------
 
@@ -120,8 +133,19 @@ class Explorer:
             self.home = pose
         if self.state in (COMPLETED, FAILED):
             return None
-        planner = self._astar.Planner(grid, self.planner_params,
-                                      self._distance.obstacle_distances(grid), self.registry)
+        self._utime = utime
+        key = (id(grid), getattr(grid, "utime", 0))
+        if self._planner is not None and self._planner[0] == key:
+            planner = self._planner[1]   # same map as the last decision (a pose update)
+        else:
+            planner = self._astar.Planner(grid, self.planner_params,
+                                          self._distance.obstacle_distances(grid), self.registry)
+            self._planner = (key, planner)
+        if planner.cell_of(pose.x, pose.y) is None:
+            self.state = FAILED
+            self.reason = (f"the robot ({pose.x:.2f}, {pose.y:.2f}) is outside the map "
+                           f"(x {grid.extent[0]:g}..{grid.extent[1]:g}, y {grid.extent[2]:g}..{grid.extent[3]:g})")
+            return None
         if self.state in (WAITING, EXPLORING):
             self.state = EXPLORING
             return self._explore(grid, planner, pose)
@@ -135,17 +159,26 @@ class Explorer:
         mask = np.zeros(grid.cells.shape, dtype=bool)
         for f in frontiers:
             mask[f.cells[:, 0], f.cells[:, 1]] = True
+        self.frontier_cells = np.argwhere(mask)
         t = self.target
         if t is not None:
-            reached = math.hypot(pose.x - t.goal[0], pose.y - t.goal[1]) <= self.params.reach_tolerance
+            arrived = math.hypot(pose.x - t.goal[0], pose.y - t.goal[1]) <= self.params.reach_tolerance
+            stalled = not arrived and self._stalled(pose)
             still = float(mask[t.frontier_cells[:, 0], t.frontier_cells[:, 1]].mean())
-            if reached:
+            if arrived or stalled:
                 if still >= self.params.gone_fraction:
                     self.unobservable.append(t.frontier_cells)
-                self.reason = "reached the frontier"
+                self.reason = "reached the frontier" if arrived else "stopped short of the frontier"
             elif still < self.params.gone_fraction:
                 self.reason = "the frontier is gone"
             elif planner.blocked[t.cells[:, 0], t.cells[:, 1]].any():
+                # the same frontier first: hopping between two frontiers wastes the drive
+                result = planner.plan(self._start_point(planner, pose), t.goal)
+                if result.ok:
+                    self.target = _Target(t.goal, t.frontier_cells, result.poses, result.cells)
+                    self.plans += 1
+                    self.reason = "the path is blocked; a new path to the same frontier"
+                    return result.poses
                 self.reason = "the path is blocked"
             else:
                 return None  # keep following: no replanning every tick
@@ -162,13 +195,15 @@ class Explorer:
                 self.reason = "no frontier left"
             return self._return_home(planner, pose, first=True)
         frontier, goal = choice
-        result = planner.plan((pose.x, pose.y), goal)
+        result = planner.plan(self._start_point(planner, pose), goal)
         if not result.ok:   # the field said reachable: only a blocked start can get here
             self.reason = f"cannot plan to the frontier: {result.message}"
             return None
         self.target = _Target(goal, frontier.cells, result.poses, result.cells)
+        self._progress = (None, self._utime)
         self.plans += 1
-        self.reason = f"driving to a frontier of {frontier.size} cells"
+        why = "" if t is None else f"{self.reason}; "
+        self.reason = f"{why}driving to a frontier of {frontier.size} cells"
         return result.poses
 
     def _choose(self, grid, planner, pose, frontiers):
@@ -211,26 +246,55 @@ class Explorer:
 
     def _return_home(self, planner, pose, first=False):
         home = self.home
-        if math.hypot(pose.x - home.x, pose.y - home.y) <= self.params.home_tolerance:
+        error = math.hypot(pose.x - home.x, pose.y - home.y)
+        if error <= self.params.home_tolerance:
             self.state = COMPLETED
             self.reason = "back at the start pose"
             self.target = None
             return None
         if not first and self.target is not None:
-            if not planner.blocked[self.target.cells[:, 0], self.target.cells[:, 1]].any():
+            stalled = self._stalled(pose)
+            if stalled and self._home_plans >= self.params.home_attempts:
+                self.state = COMPLETED
+                self.reason = f"stopped {error:.3f} m from the start pose"
+                self.target = None
                 return None
-        result = planner.plan((pose.x, pose.y), (home.x, home.y, home.theta))
+            if not stalled and not planner.blocked[self.target.cells[:, 0],
+                                                   self.target.cells[:, 1]].any():
+                return None
+        result = planner.plan(self._start_point(planner, pose), (home.x, home.y, home.theta))
         if not result.ok:
             self.state = FAILED
             self.reason = f"cannot return home: {result.message}"
             return None
         self.target = _Target((home.x, home.y), None, result.poses, result.cells)
+        self._progress = (None, self._utime)
+        self._home_plans += 1
         self.plans += 1
         if first:
             self.reason += "; returning home"
         return result.poses
 
     # -- helpers ------------------------------------------------------------------------------------
+
+    def _stalled(self, pose) -> bool:
+        """True when the robot has neither moved 2 cm nor turned 0.1 rad for `stall_time` while it
+        has a target (the controller stopped short of it, or cannot follow the path)."""
+        if self.target is None:
+            return False
+        anchor, since = self._progress
+        if (anchor is None or math.hypot(pose.x - anchor.x, pose.y - anchor.y) > 0.02
+                or abs(math.remainder(pose.theta - anchor.theta, math.tau)) > 0.1):
+            self._progress = (pose, self._utime)
+            return False
+        return (self._utime - since) * 1e-6 > self.params.stall_time
+
+    def _start_point(self, planner, pose):
+        """Where plans start: the robot, or the nearest free cell when its own cell is blocked."""
+        cell = self._start_cell(planner, pose)
+        if cell is None or cell == planner.cell_of(pose.x, pose.y):
+            return (pose.x, pose.y)
+        return planner.grid.cell_to_world(cell[1], cell[0])
 
     def _start_cell(self, planner, pose):
         """The robot's cell, or the nearest free cell within 0.3 m when SLAM puts it in a blocked one."""
@@ -272,33 +336,75 @@ class ExplorationNode:
     """The explorer on the bus: SLAM_MAP + SLAM_POSE in, CONTROLLER_PATH + EXPLORATION_STATUS out.
 
     It decides on every map (and on a pose when no map came since the last decision), publishing
-    a RobotPath only when it chose a new path, and a status every time.
+    a RobotPath only when it chose a new path, and a status every time. `stop` halts it (an empty
+    path stops the motion controller); `start` begins a fresh exploration from a home pose.
 
     Args:
         bus: the Bus.
         params: ExplorationParams.
         registry: the component registry (student or reference versions).
+        robot_radius: overrides the planner's robot radius [m].
+        active: start exploring at once (else wait for `start`).
     """
 
-    def __init__(self, bus, params: ExplorationParams = ExplorationParams(), registry=None):
+    def __init__(self, bus, params: ExplorationParams = None, registry=None,
+                 robot_radius: float | None = None, active: bool = True):
         if registry is None:
             from mbot_lab.components import REFERENCE as registry
+        params = params or ExplorationParams()
+        if robot_radius is not None:
+            planner = params.planner or registry.load("planning.astar").PlannerParams()
+            params = replace(params, planner=replace(planner, robot_radius=robot_radius))
         self.bus = bus
-        # through the registry, so that a student's Explorer drives this node
-        self.explorer = registry.load("planning.exploration").Explorer(params, registry)
+        self.params = params
+        self.registry = registry
         self.grid = None
         self.pose: Pose2D | None = None
+        self.active = active
         self._map_pending = False
+        self._new_explorer()
         bus.subscribe(SLAM_MAP, self._on_map)
         bus.subscribe(SLAM_POSE, self._on_pose)
+
+    def _new_explorer(self) -> None:
+        # through the registry, so that a student's Explorer drives this node
+        self.explorer = self.registry.load("planning.exploration").Explorer(self.params, self.registry)
+
+    def start(self, home: Pose2D | None = None) -> None:
+        """Explore from scratch; return to `home` (default: the first pose received) at the end."""
+        self._new_explorer()
+        if home is not None:
+            self.explorer.home = home
+        self.active = True
+        self._map_pending = True
+        self._decide(self.pose.utime if self.pose is not None else 0)
+
+    def stop(self) -> None:
+        """Stop exploring (the caller stops the robot)."""
+        self.active = False
 
     @property
     def state(self) -> str:
         return self.explorer.state
 
     @property
+    def status(self) -> ExplorationStatus:
+        return self.explorer.status(self.pose.utime if self.pose is not None else 0)
+
+    @property
     def done(self) -> bool:
         return self.explorer.state in (COMPLETED, FAILED)
+
+    finished = done
+
+    @property
+    def frontier_points(self) -> np.ndarray | None:
+        """(N, 2) x, y [m] of the frontier cells at the last decision, for drawing."""
+        cells = getattr(self.explorer, "frontier_cells", None)
+        if self.grid is None or cells is None:
+            return None
+        x, y = self.grid.cell_to_world(cells[:, 1], cells[:, 0])
+        return np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
 
     def _on_map(self, grid) -> None:
         self.grid = grid
@@ -311,7 +417,7 @@ class ExplorationNode:
             self._decide(pose.utime)
 
     def _decide(self, utime: int) -> None:
-        if self.grid is None or self.pose is None or self.done:
+        if not self.active or self.grid is None or self.pose is None or self.done:
             return
         self._map_pending = False
         path = self.explorer.update(self.grid, self.pose, utime)

@@ -37,20 +37,21 @@ class SimPico:
         calibration: the motor calibration the wheel-speed controller loads.
         gyrodometry: integrate ODOMETRY with `odometry.gyrodometry` instead of `odometry.odometry`.
         publish: ``publish(channel, message)``.
+        start: the pose odometry starts from (default the origin, like the firmware).
     """
 
     def __init__(self, robot: RobotConfig, publish: Callable[[str, object], None], *,
                  registry: Registry = REFERENCE, calibration: Calibration | None = None,
-                 gyrodometry: bool = False):
+                 gyrodometry: bool = False, start=None):
         self.robot = robot
         self.publish = publish
         self.period_us = int(round(1e6 / robot.control_rate_hz))
         pid = registry.load("control.pid").PID
         self.odometry_module = registry.load("odometry.odometry")
         if gyrodometry:
-            self.odometry = registry.load("odometry.gyrodometry").Gyrodometry(robot)
+            self.odometry = registry.load("odometry.gyrodometry").Gyrodometry(robot, pose=start)
         else:
-            self.odometry = self.odometry_module.Odometry(robot)
+            self.odometry = self.odometry_module.Odometry(robot, pose=start)
         self.gyrodometry = gyrodometry
         self.body = registry.load("control.body_frame").BodyFrameController(
             robot.wheelbase, robot.max_wheel_speed, pid_class=pid)

@@ -71,10 +71,11 @@ def drive_path(sim, bus: Bus, node: MotionControllerNode, poses, timeout_s: floa
     return True
 
 
-def _make_sim(world, seed, robot, registry, noise, lidar):
+def _make_sim(world, seed, robot, registry, noise, lidar, world_odometry=False):
     from mbot_lab.sources.sim import SimSource
 
-    sim = SimSource(world, seed=seed, robot=robot, registry=registry, noise=noise, lidar=lidar)
+    sim = SimSource(world, seed=seed, robot=robot, registry=registry, noise=noise, lidar=lidar,
+                    world_odometry=world_odometry)
     bus = Bus()
     sim.attach(bus)
     node = MotionControllerNode(bus, registry=sim.registry, pose_channel=ODOMETRY)
@@ -124,19 +125,20 @@ def drive_square(world="square", seed: int = 0, size: float = 1.0, loops: int = 
 def drive_route(world="obstacles", seed: int = 0, duration_s: float = 120.0, *, route=None,
                 robot: RobotConfig | None = None, registry: Registry | None = None,
                 noise: SimNoise | None = None, lidar: bool = True,
-                record: str | Path | None = None) -> dict:
+                record: str | Path | None = None, world_odometry: bool = False) -> dict:
     """Drive a world's route (or `route`, (N, 2) world-frame waypoints) over and over for
     `duration_s` of simulated time, optionally recording every channel to an LCM log.
+    `world_odometry` puts ODOMETRY in the world frame (see SimSource).
 
     Returns sim_time_s, laps (completed passes over the route), distance_m and the final
     odometry drift (m) against the truth.
     """
-    sim, bus, node = _make_sim(world, seed, robot, registry, noise, lidar)
+    sim, bus, node = _make_sim(world, seed, robot, registry, noise, lidar, world_odometry)
     points = np.asarray(sim.world.route if route is None else route, dtype=float).reshape(-1, 2)
     if len(points) == 0:
         from mbot_lab.errors import MbotLabError
         raise MbotLabError(f"world {sim.world.name!r} has no route; give one (x y; x y; ...)")
-    lap = to_start_frame(route_path(points), sim.start_pose)
+    lap = to_start_frame(route_path(points), sim.odometry_origin)
     recorder = Recorder(bus, record, lambda: sim.utime, sim.robot.gyro_units) if record else None
     travelled = [0.0]
     last = [sim.true_pose]

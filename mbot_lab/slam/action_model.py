@@ -31,10 +31,13 @@ __all__ = ["ActionParams", "motion_deltas", "robot_moved", "sample_action"]
 @dataclass(frozen=True)
 class ActionParams:
     """k1: rotation noise per radian turned; k2: translation noise per metre driven;
-    min_*: noise floors once the robot moved; *_threshold: below these the robot did not move."""
+    min_*: noise floors once the robot moved; *_threshold: below these the robot did not move.
 
-    k1: float = 0.05
-    k2: float = 0.1
+    The defaults were tuned on the W18 drive-square log (full SLAM, 1000 particles, six seeds):
+    generous rotation noise lets the filter absorb the heading errors of odometry in the turns."""
+
+    k1: float = 0.15
+    k2: float = 0.05
     min_rotation_std: float = 0.002     # [rad]
     min_translation_std: float = 0.002  # [m]
     translation_threshold: float = 1e-4  # [m]

@@ -38,7 +38,8 @@ class SensorParams:
     "likelihood_field"; sigma, max_distance [m]; z_hit, z_rand mixture;
     beta: tempering of the summed log-likelihood; endpoint_floor: the endpoint model's score off
     an occupied cell; beam_stride: use every k-th beam; occupied_threshold: log-odds above which a
-    cell is an obstacle."""
+    cell is an obstacle; interpolate: read the score bilinearly between cell centres instead of
+    at the endpoint's cell (sub-cell resolution, ~2× the cost)."""
 
     model: str = "endpoint"
     sigma: float = 0.05
@@ -49,6 +50,7 @@ class SensorParams:
     endpoint_floor: float = 0.1
     beam_stride: int = 1
     occupied_threshold: int = 0
+    interpolate: bool = False
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -99,9 +101,10 @@ def build_field(grid: OccupancyGrid, params: SensorParams = SensorParams()) -> S
     return ScoreField(table, grid.origin_x, grid.origin_y, grid.meters_per_cell, params.model)
 
 
-def endpoint_cells(particles: np.ndarray, local_endpoints: np.ndarray, field: ScoreField) -> np.ndarray:
-    """(N, M) flat indices into ``field.table`` of every particle's beam endpoints (clamped to the
-    padding cells outside the grid)."""
+def endpoint_grid_coords(particles: np.ndarray, local_endpoints: np.ndarray,
+                         field: ScoreField) -> tuple[np.ndarray, np.ndarray]:
+    """(gx, gy), each (N, M) float32: every particle's beam endpoints in cell units of the padded
+    table (cell (i, j) of the padded table spans [i, i+1) × [j, j+1)), clamped to the padding."""
     # float32 is ample at map resolution (≪ 1 mm over 100 m) and halves the memory traffic
     particles = np.asarray(particles, dtype=np.float32)
     inv = np.float32(1.0 / field.meters_per_cell)
@@ -109,7 +112,6 @@ def endpoint_cells(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
     s = (np.sin(particles[:, 2]) * inv)[:, None]
     u = np.asarray(local_endpoints[:, 0], dtype=np.float32)[None, :]
     v = np.asarray(local_endpoints[:, 1], dtype=np.float32)[None, :]
-    # +1 for the padding; floor via truncation after clipping to the non-negative range.
     gx = c * u
     gx -= s * v
     gx += ((particles[:, 0] - np.float32(field.origin_x)) * inv + np.float32(1.0))[:, None]
@@ -118,7 +120,32 @@ def endpoint_cells(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
     gy += ((particles[:, 1] - np.float32(field.origin_y)) * inv + np.float32(1.0))[:, None]
     np.clip(gx, 0.0, field.width + 1.0, out=gx)
     np.clip(gy, 0.0, field.height + 1.0, out=gy)
+    return gx, gy
+
+
+def endpoint_cells(particles: np.ndarray, local_endpoints: np.ndarray, field: ScoreField) -> np.ndarray:
+    """(N, M) flat indices into ``field.table`` of every particle's beam endpoints (clamped to the
+    padding cells outside the grid)."""
+    gx, gy = endpoint_grid_coords(particles, local_endpoints, field)
+    # floor by truncation: the coordinates are non-negative after clamping
     return gy.astype(np.int32) * np.int32(field.width + 2) + gx.astype(np.int32)
+
+
+def _bilinear(field: ScoreField, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """The score table interpolated between cell centres at padded cell coordinates (gx, gy)."""
+    w = field.width + 2
+    fx = np.clip(gx - np.float32(0.5), 0.0, field.width + 0.999)
+    fy = np.clip(gy - np.float32(0.5), 0.0, field.height + 0.999)
+    ix = fx.astype(np.int32)
+    iy = fy.astype(np.int32)
+    tx = fx - ix
+    ty = fy - iy
+    flat = field.table.ravel()
+    idx = iy * np.int32(w) + ix
+    top = flat.take(idx) * (1 - tx) + flat.take(idx + 1) * tx
+    idx += np.int32(w)
+    bottom = flat.take(idx) * (1 - tx) + flat.take(idx + 1) * tx
+    return top * (1 - ty) + bottom * ty
 
 
 def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: ScoreField,
@@ -127,7 +154,10 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
     endpoints = np.asarray(local_endpoints, dtype=float)[:: max(1, params.beam_stride)]
     if endpoints.shape[0] == 0:
         return np.zeros(np.shape(particles)[0])
-    scores = field.table.ravel().take(endpoint_cells(particles, endpoints, field))
+    if params.interpolate:
+        scores = _bilinear(field, *endpoint_grid_coords(particles, endpoints, field))
+    else:
+        scores = field.table.ravel().take(endpoint_cells(particles, endpoints, field))
     if field.model == "likelihood_field":
         return params.beta * scores.sum(axis=1, dtype=np.float64)
     return np.log(scores.sum(axis=1, dtype=np.float64))

@@ -25,7 +25,6 @@ Components come from a `mbot_lab.components.Registry` (default: the reference im
 from __future__ import annotations
 
 import bisect
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,11 +34,11 @@ from mbot_lab import messages as m
 from mbot_lab.bus import Bus
 from mbot_lab.components import REFERENCE, Registry
 from mbot_lab.config import RobotConfig, preset
-from mbot_lab.geometry import Pose2D, wrap_angle
+from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.moving_scan import interpolate_pose, to_local
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
-__all__ = ["MODES", "SlamConfig", "SlamNode", "PoseBuffer", "EncoderOdometry"]
+__all__ = ["MODES", "SlamConfig", "SlamNode", "PoseBuffer"]
 
 MODES = ("mapping", "action", "localization", "slam")
 
@@ -47,7 +46,8 @@ MODES = ("mapping", "action", "localization", "slam")
 @dataclass
 class SlamConfig:
     """mode: one of MODES; particles, seed; pose_channel: the poses of ``mapping`` mode;
-    odometry_channel: ODOMETRY (poses) or MBOT_ENCODERS (ticks, integrated here); start: (3,)
+    odometry_channel: ODOMETRY (poses) or MBOT_ENCODERS (ticks, integrated here by the
+    odometry.gyrodometry component with MBOT_IMU, or odometry.odometry when use_gyro is False); start: (3,)
     known start pose or "uniform" (localization over the map's free space); init_std: spread of
     the particles around a known start; map_size_m / meters_per_cell: the new map of mapping modes;
     map_every: publish SLAM_MAP every k scans; action / sensor / mapping: the components' parameter
@@ -58,6 +58,7 @@ class SlamConfig:
     seed: int = 0
     pose_channel: str = m.SLAM_POSE
     odometry_channel: str = m.ODOMETRY
+    use_gyro: bool = True
     start: Any = (0.0, 0.0, 0.0)
     init_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     map_size_m: float = 10.0
@@ -101,24 +102,6 @@ class PoseBuffer:
         return interpolate_pose([utime], t0, self.poses[i - 1], t1, self.poses[i])[0]
 
 
-class EncoderOdometry:
-    """Dead reckoning from wheel ticks for logs without ODOMETRY (report eqs. 1–7, midpoint heading)."""
-
-    def __init__(self, robot: RobotConfig):
-        self.robot = robot
-        self.pose = np.zeros(3)
-
-    def update(self, enc: m.Encoders) -> np.ndarray:
-        r = self.robot
-        dl = r.encoder_polarity_left * enc.left_delta * 2 * math.pi * r.wheel_radius_left / r.ticks_per_wheel_rev
-        dr = r.encoder_polarity_right * enc.right_delta * 2 * math.pi * r.wheel_radius_right / r.ticks_per_wheel_rev
-        dd, dtheta = (dl + dr) / 2.0, (dr - dl) / r.wheelbase
-        heading = self.pose[2] + dtheta / 2.0
-        self.pose = np.array([self.pose[0] + dd * math.cos(heading), self.pose[1] + dd * math.sin(heading),
-                              wrap_angle(self.pose[2] + dtheta)])
-        return self.pose
-
-
 class SlamNode:
     """Mapping / MCL / SLAM on a bus. See the module docstring for the modes and channels.
 
@@ -156,7 +139,12 @@ class SlamNode:
         self.bus: Bus | None = None
         self.odometry = PoseBuffer()
         self.poses_in = PoseBuffer()
-        self._encoders = EncoderOdometry(self.robot)
+        self._dead_reckoning = None
+        if config.odometry_channel == m.MBOT_ENCODERS:
+            if config.use_gyro:
+                self._dead_reckoning = registry.load("odometry.gyrodometry").Gyrodometry(self.robot)
+            else:
+                self._dead_reckoning = registry.load("odometry.odometry").Odometry(self.robot)
         self._pending: list[m.LidarScan] = []
         self._prev: tuple[int, np.ndarray, np.ndarray] | None = None  # (utime, odometry, pose)
         self._map_version = 0
@@ -172,6 +160,8 @@ class SlamNode:
         bus.subscribe(m.LIDAR, self.on_scan)
         if self.config.odometry_channel == m.MBOT_ENCODERS:
             bus.subscribe(m.MBOT_ENCODERS, self.on_encoders)
+            if self.config.use_gyro:
+                bus.subscribe(m.MBOT_IMU, self._dead_reckoning.add_imu)
         else:
             bus.subscribe(self.config.odometry_channel, self.on_odometry)
         if self.config.mode == "mapping":
@@ -184,7 +174,7 @@ class SlamNode:
     # -- inputs -----------------------------------------------------------------------------------
 
     def on_scan(self, scan: m.LidarScan) -> None:
-        self._pending.append(scan)
+        self._pending.append(self.scan_time(scan))
         self._drain(final=False)
 
     def on_odometry(self, pose: Pose2D) -> None:
@@ -192,7 +182,8 @@ class SlamNode:
         self._drain(final=False)
 
     def on_encoders(self, enc: m.Encoders) -> None:
-        self.odometry.add(enc.utime, self._encoders.update(enc))
+        pose = self._dead_reckoning.update(enc)
+        self.odometry.add(enc.utime, (pose.x, pose.y, pose.theta))
         self._drain(final=False)
 
     def on_pose(self, pose: Pose2D) -> None:
@@ -206,15 +197,7 @@ class SlamNode:
 
     def _ready_until(self) -> int | None:
         source = self.poses_in if self.config.mode == "mapping" else self.odometry
-        last = source.last_utime
-        return None if last is None else last + self._latency_us()
-
-    def _latency_us(self) -> int:
-        """The lidar's stamping latency, except in mapping mode: there the pose channel (a log's
-        own SLAM) already gives the pose that belongs with each scan's stamp."""
-        if self.config.mode == "mapping":
-            return 0
-        return int(round(self.robot.lidar.latency_s * 1e6))
+        return source.last_utime
 
     def _drain(self, final: bool) -> None:
         while self._pending:
@@ -242,16 +225,29 @@ class SlamNode:
             self._field_version = self._map_version
         return self._field
 
-    def process(self, scan: m.LidarScan) -> None:
-        """Estimate the pose at this scan, update the map (modes that map) and publish.
+    def scan_time(self, scan: m.LidarScan) -> m.LidarScan:
+        """The scan re-stamped at the end of its revolution, the time its pose is estimated for.
 
-        The scan's time is its utime minus the lidar's latency (the end of the revolution); the
-        pose published is the robot's at that time."""
+        With real per-beam times (the simulator, the RPLidar driver) that is the last beam's time;
+        with degenerate ones (the W18 logs) the utime, less the lidar's stamping latency — except
+        in mapping mode, where the pose channel (a log's own SLAM) already gives the pose that
+        belongs with each scan's stamp.
+        """
+        lidar = self.robot.lidar
+        times = np.asarray(scan.times, dtype=np.int64)
+        latency = 0 if self.config.mode == "mapping" else int(round(lidar.latency_s * 1e6))
+        end = scan.utime
+        if times.size and times.shape == scan.ranges.shape and \
+                times.max() - times.min() >= 0.25e6 / lidar.rate_hz:
+            end, latency = int(times.max()), 0  # real beam times are on the robot's clock already
+        if end == scan.utime and latency == 0:
+            return scan
+        return m.LidarScan(end - latency, scan.ranges, scan.thetas, times - latency, scan.intensities)
+
+    def process(self, scan: m.LidarScan) -> None:
+        """Estimate the pose at this (re-stamped, `scan_time`) scan, update the map (modes that
+        map) and publish; the pose published is the robot's at the end of the revolution."""
         mode = self.config.mode
-        latency = self._latency_us()
-        if latency:
-            scan = m.LidarScan(scan.utime - latency, scan.ranges, scan.thetas,
-                               np.asarray(scan.times) - latency, scan.intensities)
         if mode == "mapping":
             pose = self.poses_in.at(scan.utime)
             if pose is None:
@@ -283,7 +279,9 @@ class SlamNode:
         self._prev = (scan.utime, np.asarray(odometry, dtype=float), np.asarray(pose, dtype=float))
         self.scans += 1
         self.trajectory.append((int(scan.utime), float(pose[0]), float(pose[1]), float(pose[2])))
-        self._publish(m.SLAM_POSE, Pose2D.from_array(pose, scan.utime))
+        if not (mode == "mapping" and self.config.pose_channel == m.SLAM_POSE):
+            # (mapping from the bus's own SLAM_POSE must not feed its poses back to itself)
+            self._publish(m.SLAM_POSE, Pose2D.from_array(pose, scan.utime))
         if self.filter is not None and self.config.publish_particles:
             self._publish(m.SLAM_PARTICLES, m.Particles(scan.utime, self.filter.particles,
                                                         self.filter.weights, self.filter.parents))

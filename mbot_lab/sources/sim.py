@@ -15,6 +15,11 @@ stops the motors 1 s after the last command. Lidar angles: a beam at sensor angl
 heading + θ (`angle_sign` = +1). Everything random comes from one seed, so the same world, seed
 and commands give bit-identical messages.
 
+Drive it from one thread: a worker that calls `step()` (pacing to the wall clock if it wants) and
+publishes the commands between steps. Because of the watchdog, a teleop must re-send its
+MBOT_MOTOR_COMMAND at least once a second. `true_pose`, `ground_truth_map()`, `odometry_pose` and
+`world` are there for scoring and display.
+
 Example:
     >>> from mbot_lab.bus import Bus
     >>> sim = SimSource("square", seed=1, lidar=False)
@@ -69,6 +74,8 @@ class SimSource:
         gyrodometry: the Pico integrates odometry with the gyro (Algorithm 1).
         motors: the motor pair (default: the mismatched `MotorPair()`).
         duration_s: `step()` returns False after this much simulated time (default: never).
+        world_odometry: start the Pico's odometry at the start pose, so ODOMETRY is in the world
+            (map) frame like TRUE_POSE; by default it starts at the origin, as on the robot.
     """
 
     def __init__(self, world: World | str | Path = "convex", seed: int = 0,
@@ -76,7 +83,8 @@ class SimSource:
                  start_pose: Pose2D | None = None, *, noise: SimNoise | None = None,
                  lidar: bool = True, physics_hz: float = 200.0, true_pose_hz: float = 100.0,
                  calibration: Calibration | str | Path | None = None, gyrodometry: bool = False,
-                 motors: MotorPair | None = None, duration_s: float | None = None):
+                 motors: MotorPair | None = None, duration_s: float | None = None,
+                 world_odometry: bool = False):
         self.world = world if isinstance(world, World) else load_world(world)
         self.name = f"sim:{self.world.name}"
         self.seed = int(seed)
@@ -100,19 +108,22 @@ class SimSource:
         self._dt = self._dt_us * 1e-6
         self._utime = 0
         self._end_utime = None if duration_s is None else int(round(duration_s * 1e6))
-        self.physics = Physics(self.world, self.start_pose, self.robot.robot_radius)
+        self.physics = Physics(self.world, self.start_pose, self.robot.robot_radius, dt=self._dt)
         self.encoders = Encoders(self.robot)
         self.imu = ImuModel(rng_imu, n.gyro_bias_std, n.gyro_noise_std, n.accel_noise_std)
         if isinstance(calibration, (str, Path)):
             calibration = load_calibration(calibration)
         self._bus: Bus | None = None
         self._unsubscribe: list = []
+        self.odometry_origin = Pose2D(0.0, 0.0, 0.0) if world_odometry else self.start_pose
+        """The world pose of the ODOMETRY frame's origin."""
         self.pico = SimPico(self.robot, self._publish, registry=self.registry,
-                            calibration=calibration, gyrodometry=gyrodometry)
+                            calibration=calibration, gyrodometry=gyrodometry,
+                            start=self.start_pose if world_odometry else None)
         self._pico_period = self.pico.period_us
-        self._next_pico = 0
+        self._next_pico = self._pico_period        # schedules run on multiples of their periods
         self._true_period = int(round(1e6 / true_pose_hz))
-        self._next_true = 0
+        self._next_true = self._true_period
         self._last_v = 0.0
         self._slip = np.zeros((0, 2))
         self._slip_i = 0
@@ -183,12 +194,12 @@ class SimSource:
 
     @property
     def odometry_pose(self) -> Pose2D:
-        """The Pico's odometry (its own frame: the origin at the start pose, heading 0)."""
+        """The Pico's odometry, expressed in the world frame."""
         return self.odometry_in_world(self.pico.odometry.pose)
 
     def odometry_in_world(self, pose: Pose2D) -> Pose2D:
-        """An odometry-frame pose expressed in the world frame (through the start pose)."""
-        return self.start_pose.compose(pose)
+        """An ODOMETRY pose expressed in the world frame (through `odometry_origin`)."""
+        return self.odometry_origin.compose(pose)
 
     def ground_truth_map(self, meters_per_cell: float = 0.05) -> OccupancyGrid:
         """The world's walls as an occupancy grid (+127 wall, −127 free) for scoring."""

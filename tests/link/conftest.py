@@ -1,6 +1,7 @@
 """Every link test must leave no emulator thread and no pty directory behind."""
 
 import glob
+import os
 import threading
 import time
 
@@ -9,7 +10,7 @@ import pytest
 
 @pytest.fixture(autouse=True)
 def no_leftovers():
-    before_dirs = set(glob.glob("/tmp/mbot-lab-emu-*"))
+    before_dirs = set(glob.glob(f"/tmp/mbot-lab-emu-{os.getpid()}-*"))
     yield
     deadline = time.monotonic() + 2.0
     while time.monotonic() < deadline:
@@ -18,5 +19,5 @@ def no_leftovers():
             break
         time.sleep(0.02)
     assert not alive, f"emulator threads left running: {alive}"
-    left = set(glob.glob("/tmp/mbot-lab-emu-*")) - before_dirs
+    left = set(glob.glob(f"/tmp/mbot-lab-emu-{os.getpid()}-*")) - before_dirs
     assert not left, f"pty directories left behind: {left}"

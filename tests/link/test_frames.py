@@ -170,3 +170,13 @@ def test_wrong_size_header_does_not_hold_back_the_next_frame():
     bad_header = encode_frame(221, bytes(47))[:7]     # a 47-byte ENCODERS header, body lost
     out = FrameDecoder(CLASSIC.sizes).feed(bad_header + encode_frame(201, bytes(8)))
     assert [f.topic for f in out] == [201]
+
+
+def test_chance_valid_frame_made_of_garbage_does_not_eat_the_real_one():
+    # Found by hypothesis: a cut-off ODOMETRY frame whose missing tail, taken from the real frame
+    # behind it, happens to satisfy the one-byte checksum (1 chance in 256).
+    cut = b"\xff\xfe\x14\x00\xeb\xd2" + bytes(18)
+    real = encode_frame(221, bytes(48))
+    dec = FrameDecoder(CLASSIC.sizes)
+    assert [f.topic for f in dec.feed(cut + real)] == [221]
+    assert dec.errors["overlapped"] == 1

@@ -38,7 +38,8 @@ def until(predicate, poll, timeout=3.0):
 
 @pytest.fixture
 def pico():
-    with PicoEmulator(RobotConfig()) as emu:
+    # The ideal kinematic robot, so the link's effect can be checked to the number.
+    with PicoEmulator(RobotConfig(), dynamics="kinematic") as emu:
         yield emu
 
 
@@ -106,8 +107,31 @@ def test_watchdog_stops_the_robot_when_timesync_stops(pico, source):
     assert until(lambda: pico.wheel_speeds[0] > 0, source.step)
 
 
+def test_the_simulators_robot_behind_the_link():
+    """Default dynamics: the simulator's firmware loop, mismatched motors with lag, encoders."""
+    with PicoEmulator(RobotConfig()) as pico:
+        assert pico.dynamics == "sim"
+        src = SerialSource(pico.path)
+        bus = Bus()
+        src.attach(bus)
+        try:
+            bus.publish(m.MBOT_MOTOR_COMMAND, m.MotorCommand(0, 0.3, 0.0))
+            run(src, 1.0)
+            left, right = pico.wheel_speeds
+            assert left == pytest.approx(0.3, abs=0.05) and right == pytest.approx(0.3, abs=0.05)
+            assert 0.15 < pico.true_pose.x < 0.35
+            bus.publish(m.MBOT_MOTOR_PWM_CMD, m.WheelDuty(0, 0.5, 0.5))
+            run(src, 0.5)
+            left, right = pico.wheel_speeds
+            assert left > right > 0.2          # the default motor pair is mismatched on purpose
+            src.link.timesync_enabled = False
+            assert until(lambda: max(map(abs, pico.wheel_speeds)) < 0.01, src.step, timeout=2.5)
+        finally:
+            src.close()
+
+
 def test_garbled_byte_stream_does_not_stop_the_link():
-    with PicoEmulator(garble=0.003, seed=3) as pico:
+    with PicoEmulator(garble=0.003, seed=3, dynamics="kinematic") as pico:
         link = PicoLink(pico.path)
         try:
             got = []

@@ -80,6 +80,15 @@ def test_one_scan_per_revolution_in_the_course_conventions():
     assert scan.utime == 1_200_000
 
 
+def _eventually(predicate, timeout=2.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return False
+
+
 def _scans(driver, seconds, want=None):
     out = []
     end = time.monotonic() + seconds
@@ -103,16 +112,20 @@ def test_scans_of_the_emulated_room():
             assert at(0.0) == pytest.approx(2.0, abs=0.002)            # wall at x = 2 ahead
             assert at(math.pi / 2) == pytest.approx(1.5, abs=0.002)    # wall at y = 1.5 left
             assert at(math.pi) == pytest.approx(2.0, abs=0.002)
+            # The box at (0.8, 0.5) is to the front left: θ counts counter-clockwise.
+            toward_box = math.atan2(0.5, 0.8)
+            assert at(toward_box) == pytest.approx(0.6 / math.cos(toward_box), abs=0.03)
+            assert at(2 * math.pi - toward_box) > 1.5
             span = scan.times.max() - scan.times.min()
-            assert 60_000 < span < 110_000                              # ~1/10 s at 10 Hz
+            assert 50_000 < span < 250_000          # ~1/10 s at 10 Hz (arrival times: loose)
             pose["p"] = Pose2D(0.0, 0.0, math.pi / 2)                  # turn left: ahead is +y
             scan = _scans(driver, 1.0, want=2)[-1]
             at = lambda angle: scan.ranges[np.argmin(np.abs(scan.thetas - angle))]
             assert at(0.0) == pytest.approx(1.5, abs=0.002)
         finally:
             driver.stop()
-        time.sleep(0.05)
-        assert not emu.scanning and emu.motor_pwm == 0 and emu.requests["STOP"] >= 2
+        assert _eventually(lambda: not emu.scanning and emu.motor_pwm == 0)
+        assert emu.requests["STOP"] >= 2
 
 
 def test_bad_descriptor_is_recovered_by_stop_flush_restart():
@@ -157,3 +170,20 @@ def test_a_port_that_never_answers_is_one_sentence():
 def test_missing_lidar_is_one_sentence(tmp_path):
     with pytest.raises(PortNotFound, match="lidar serial port .* does not exist"):
         RplidarDriver(str(tmp_path / "ttyUSB0")).start()
+
+
+def test_unplugged_lidar_is_reopened_and_scans_again():
+    with RplidarEmulator(rate_hz=10.0, beams=100) as emu:
+        driver = RplidarDriver(emu.path, reconnect_interval=0.05)
+        driver.start()
+        try:
+            assert _scans(driver, 1.5, want=2)
+            emu.unplug()
+            with pytest.warns(UserWarning, match="lost the RPLidar"):
+                _scans(driver, 0.2)
+            assert driver.stats["disconnects"] == 1
+            emu.replug()
+            assert len(_scans(driver, 2.0, want=2)) == 2
+            assert driver.stats["reconnects"] == 1
+        finally:
+            driver.stop()

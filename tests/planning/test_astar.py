@@ -139,3 +139,34 @@ def test_octile_heuristic_is_exact_on_a_free_grid():
     blocked = np.zeros((30, 40), bool)
     path = plan_cells(blocked, (3, 2), (20, 37))
     assert math.isclose(path_length(path), astar.octile_distance((3, 2), (20, 37)))
+
+
+def test_plan_cells_is_optimal_on_rooms_and_rectangles_with_inflated_walls():
+    from scipy import ndimage
+
+    from mbot_lab.planning.reveal_world import room_world
+
+    rng = np.random.default_rng(11)
+    for trial in range(30):
+        if trial % 2:
+            walls = room_world(rng, rooms=tuple(rng.integers(1, 4, size=2)),
+                               room_cells=int(rng.integers(8, 20)), door=int(rng.integers(2, 6)))
+        else:
+            walls = np.zeros(tuple(rng.integers(20, 70, size=2)), bool)
+            for _ in range(int(rng.integers(1, 15))):
+                r, c = rng.integers(0, walls.shape[0]), rng.integers(0, walls.shape[1])
+                walls[r:r + rng.integers(1, 15), c:c + rng.integers(1, 15)] = True
+        blocked = ndimage.distance_transform_edt(~walls) <= rng.choice([0, 1, 2])
+        free = np.argwhere(~blocked)
+        if len(free) < 2:
+            continue
+        graph = _grid_graph(~blocked)
+        cols = blocked.shape[1]
+        for _ in range(5):
+            s, g = (tuple(map(int, p)) for p in free[rng.choice(len(free), 2, replace=False)])
+            best = dijkstra(graph, indices=s[0] * cols + s[1])[g[0] * cols + g[1]]
+            path = plan_cells(blocked, s, g)
+            assert (path is None) == (not np.isfinite(best))
+            if path is not None:
+                _valid(path, blocked, s, g)
+                assert abs(path_length(path) - best) < 1e-9

@@ -92,3 +92,54 @@ def test_candidates_around_the_frontier_not_only_its_centroid():
     assert cells[cy, cx] < 0 and explorer.planner_params.unknown_is_blocked
     # the same map again: it keeps following, no new path
     assert explorer.update(grid, Pose2D(0.55, 0.5)) is None
+
+
+def test_node_start_stop_and_what_the_ui_reads():
+    from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+    bus = Bus()
+    node = ExplorationNode(bus, robot_radius=0.12, active=False)
+    assert node.explorer.planner_params.robot_radius == 0.12
+    paths, statuses = [], []
+    bus.subscribe(CONTROLLER_PATH, paths.append)
+    bus.subscribe(EXPLORATION_STATUS, statuses.append)
+    cells = np.full((40, 40), 100, np.int8)
+    cells[2:38, 2:38] = -100
+    cells[2:38, 30:38] = 0                        # unknown on the right
+    grid = OccupancyGrid(cells, 0.0, 0.0, 0.05)
+    bus.publish("SLAM_POSE", Pose2D(0.5, 0.5, 0.0, 1000))
+    bus.publish("SLAM_MAP", grid)
+    assert paths == [] and statuses == []         # not started: nothing decided
+    node.start(home=Pose2D(0.5, 0.5))
+    assert len(paths) == 1 and statuses[-1].state == "exploring"
+    assert node.status.state == "exploring" and not node.finished
+    points = node.frontier_points
+    assert points.shape[1] == 2 and np.allclose(points[:, 0], 1.475)   # column 29's centres
+    node.stop()
+    bus.publish("SLAM_MAP", grid)
+    assert len(statuses) == 1                     # stopped: no more decisions
+
+
+def test_a_robot_outside_the_map_fails_with_a_reason():
+    from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+    grid = OccupancyGrid(np.zeros((20, 20), np.int8), 0.0, 0.0, 0.05)
+    explorer = Explorer()
+    assert explorer.update(grid, Pose2D(5.0, 0.5)) is None
+    assert explorer.state == "failed" and "outside the map" in explorer.reason
+
+
+def test_components_come_from_the_registry():
+    import pytest
+
+    from mbot_lab.components import Registry
+    from mbot_lab.errors import StubNotImplemented
+    from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+    grid = OccupancyGrid(np.full((20, 20), -100, np.int8), 0.0, 0.0, 0.05)
+    explorer = Explorer(registry=Registry.from_spec("planning.frontiers", project_file="/nonexistent"))
+    with pytest.raises(StubNotImplemented, match="find_frontiers"):
+        explorer.update(grid, Pose2D(0.5, 0.5))
+    with pytest.raises(StubNotImplemented, match="Explorer"):
+        ExplorationNode(Bus(), registry=Registry.from_spec("planning.exploration",
+                                                           project_file="/nonexistent"))

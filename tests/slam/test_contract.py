@@ -31,3 +31,34 @@ def test_an_unfilled_stub_is_reported_as_a_sentence():
     module = registry.load("slam.resampling")
     with pytest.raises(StubNotImplemented, match="slam.resampling is still the stub"):
         module.low_variance_resample(np.zeros((3, 3)), np.ones(3), np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("name", SLAM)
+def test_a_filled_in_component_is_used_through_the_registry(tmp_path, name):
+    """A submission that is the reference's source runs the SLAM node to the same trajectory."""
+    import shutil
+
+    from mbot_lab import messages as m
+    from mbot_lab.bus import Bus
+    from mbot_lab.config import preset
+    from mbot_lab.paths import DRIVE_SQUARE_LOG
+    from mbot_lab.slam.slam_node import SlamConfig, SlamNode
+    from mbot_lab.sources.replay import ReplaySource
+
+    area, module = name.split(".")
+    (tmp_path / area).mkdir()
+    shutil.copy(reference_module(name).__file__, tmp_path / area / f"{module}.py")
+    source = ReplaySource(DRIVE_SQUARE_LOG, channels=(m.LIDAR, m.ODOMETRY))
+    runs = []
+    for registry in (Registry(), Registry.from_spec(name, tmp_path)):
+        assert registry.load(name).__file__.startswith(str(tmp_path)) == registry.is_student(name)
+        node = SlamNode(SlamConfig(mode="slam", particles=100, seed=3, publish_particles=False),
+                        robot=preset("botlab-w18"), registry=registry)
+        bus = Bus()
+        node.attach(bus)
+        source.attach(bus)
+        source.seek(source.start_utime)
+        source.run()
+        node.flush()
+        runs.append(node.poses)
+    assert np.array_equal(runs[0], runs[1]) and len(runs[0]) == 125

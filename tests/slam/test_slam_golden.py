@@ -2,8 +2,8 @@
 
 Bounds (issue 4): on sweep_drive_square, full SLAM with 1000 particles must beat the staff SLAM
 against the motion capture (aligned position RMSE; the staff scores ~0.066 m with the same
-scorer) and stay close to the staff SLAM (θ ≤ 0.05 rad; position: the issue asks 0.03 m, this
-implementation reaches ~0.034 m over seeds, so the test holds it at 0.04 m). On the stationary
+scorer) and stay within 0.03 m / 0.05 rad of the staff SLAM (seeds 0–5 give 0.027 m / 0.048 rad,
+0.060 m against the motion capture). On the stationary
 sweep_convex log, localization and SLAM stay within 0.01 m / 0.01 rad of the start throughout.
 """
 
@@ -53,7 +53,7 @@ def test_full_slam_beats_the_staff_slam_against_motion_capture(square):
     ours = score_trajectory(node.poses, true_pose)
     assert ours.aligned.position < staff_score
     vs_staff = score_trajectory(node.poses, staff)
-    assert vs_staff.aligned.position <= 0.04
+    assert vs_staff.aligned.position <= 0.03
     assert vs_staff.aligned.theta <= 0.05
     odometry = score_trajectory(_truth(square, m.ODOMETRY)[::10], staff).aligned.position
     assert vs_staff.aligned.position < 0.7 * odometry     # SLAM corrects odometry (~0.068 m)
@@ -74,3 +74,18 @@ def test_stationary_robot_stays_at_its_start(mode):
     assert node.scans > 120
     assert np.hypot(poses[:, 1], poses[:, 2]).max() <= 0.01
     assert np.abs(poses[:, 3]).max() <= 0.01
+
+
+def test_slam_from_encoders_and_gyro_alone(square):
+    """Without the log's ODOMETRY: ticks + gyro through the odometry.gyrodometry component."""
+    node = SlamNode(SlamConfig(mode="slam", particles=300, seed=0, publish_particles=False,
+                               odometry_channel=m.MBOT_ENCODERS), robot=ROBOT)
+    bus = Bus()
+    node.attach(bus)
+    square.attach(bus)
+    square.seek(square.start_utime)
+    square.run()
+    node.flush()
+    assert node.scans == 125
+    assert score_trajectory(node.poses, _truth(square, m.TRUE_POSE)).aligned.position < 0.066
+    assert score_trajectory(node.poses, _truth(square, m.SLAM_POSE)).aligned.position < 0.035

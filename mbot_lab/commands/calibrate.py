@@ -1,0 +1,65 @@
+"""Calibrate the motors on the simulator: sweep the duty from −1 to 1 with the wheels turning in
+opposite directions (the robot spins in place), measure each wheel's steady speed from the
+encoders, fit duty = slope·speed + intercept per wheel and direction (`control.calibration`), and
+write the calibration file that the wheel-speed controller loads (`--calibration FILE`).
+
+    mbot-lab calibrate --out calibration.toml --json
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import asdict
+
+from mbot_lab.commands._options import add_stack_options, print_json
+
+NAME = "calibrate"
+HELP = "duty sweep on the simulator, linear fit per wheel and direction, write the calibration file"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from mbot_lab.sim.options import add_sim_options
+
+    add_sim_options(parser, world="square")
+    parser.add_argument("--out", default="calibration.toml", metavar="TOML",
+                        help="calibration file to write (default: calibration.toml)")
+    parser.add_argument("--step", type=float, default=0.05, help="duty step of the sweep (default 0.05)")
+    parser.add_argument("--hold", type=float, default=0.8, metavar="S",
+                        help="seconds at each duty (default 0.8; the speed is measured on the second half)")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    add_stack_options(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mbot_lab.errors import MbotLabError
+    from mbot_lab.sim.experiments import calibration_sweep
+    from mbot_lab.sim.options import sim_kwargs
+
+    if not 0.0 < args.step <= 0.5:
+        raise MbotLabError(f"--step must be in (0, 0.5], got {args.step}")
+    kwargs = sim_kwargs(args)
+    kwargs.pop("calibration")
+    kwargs.pop("gyrodometry")
+    result = calibration_sweep(args.world, duty_step=args.step, hold_s=args.hold, **kwargs)
+    registry = kwargs["registry"]
+    registry.load("control.calibration").save_calibration(args.out, result["calibration"])
+    lines = {key: fit for key, fit in asdict(result["calibration"]).items()}
+    summary = {
+        "file": args.out,
+        "lines": lines,
+        "max_wheel_speed": result["max_wheel_speed"],
+        "min_wheel_speed": result["min_wheel_speed"],
+        "sweep": {"duty": result["duties"], "left_speed": result["left_speeds"],
+                  "right_speed": result["right_speeds"]},
+        "sim_time_s": result["sim_time_s"],
+    }
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"wrote {args.out}: duty = slope * speed + intercept")
+        for key, fit in lines.items():
+            print(f"  {key:15s} slope {fit['slope']:.4f} /(m/s)  intercept {fit['intercept']:+.4f}  "
+                  f"R² {fit['r2']:.5f}")
+        print(f"  max wheel speed {summary['max_wheel_speed']:.3f} m/s, "
+              f"min {summary['min_wheel_speed']:.3f} m/s")
+    return 0

@@ -1,0 +1,77 @@
+"""Drive the square on the simulator with the RTR motion controller on odometry, and score the end
+against the truth (report II.A: final error ≈ 3 cm on the real robot).
+
+    mbot-lab drive-square --size 1 --loops 4 --json
+    mbot-lab drive-square --seeds 0-9 --json         # several seeds, with the worst case
+
+final_error: the true end pose against the start pose (the square closes there);
+odometry_drift_m: the odometry's end position against the true one.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from mbot_lab.commands._options import add_stack_options, print_json
+from mbot_lab.errors import MbotLabError
+
+NAME = "drive-square"
+HELP = "drive a square with the motion controller on the simulator; final error and odometry drift"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from mbot_lab.sim.options import add_sim_options
+
+    parser.add_argument("--size", type=float, default=1.0, metavar="M", help="side [m] (default 1)")
+    parser.add_argument("--loops", type=int, default=4, help="number of loops (default 4)")
+    parser.add_argument("--seeds", metavar="A-B|A,B,..", default=None,
+                        help="run several seeds (overrides --seed) and report the worst")
+    parser.add_argument("--record", metavar="LOG", help="record the (first) run to an LCM log")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    add_sim_options(parser, world="square")
+    add_stack_options(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mbot_lab.sim.options import sim_kwargs
+    from mbot_lab.sim.routes import drive_square
+
+    if args.size <= 0 or args.loops < 1:
+        raise MbotLabError("--size must be positive and --loops at least 1")
+    seeds = _seeds(args.seeds) if args.seeds else [args.seed]
+    kwargs = sim_kwargs(args)
+    for key in ("seed", "calibration", "gyrodometry"):
+        kwargs.pop(key)
+    runs = [drive_square(args.world, seed, args.size, args.loops,
+                         record=args.record if i == 0 else None, **kwargs)
+            for i, seed in enumerate(seeds)]
+    summary = dict(runs[0])
+    if len(runs) > 1:
+        summary = {
+            "seeds": seeds,
+            "final_error": {"position_m": max(r["final_error"]["position_m"] for r in runs),
+                            "heading_rad": max(r["final_error"]["heading_rad"] for r in runs)},
+            "odometry_drift_m": min(r["odometry_drift_m"] for r in runs),
+            "odometry_drift_max_m": max(r["odometry_drift_m"] for r in runs),
+            "completed": all(r["completed"] for r in runs),
+            "runs": runs,
+        }
+    if args.json:
+        print_json(summary)
+    else:
+        for r in runs:
+            print(f"seed {r['seed']}: final error {r['final_error']['position_m'] * 100:.2f} cm, "
+                  f"{r['final_error']['heading_rad'] * 57.29578:.2f}°; odometry drift "
+                  f"{r['odometry_drift_m'] * 1000:.1f} mm ({'completed' if r['completed'] else 'TIMED OUT'}, "
+                  f"{r['sim_time_s']:.0f} s)")
+    return 0 if all(r["completed"] for r in runs) else 1
+
+
+def _seeds(text: str) -> list[int]:
+    try:
+        if "-" in text:
+            a, b = text.split("-", 1)
+            return list(range(int(a), int(b) + 1))
+        return [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise MbotLabError(f"--seeds must look like 0-9 or 1,2,5, got {text!r}") from None

@@ -1,0 +1,76 @@
+"""Step responses of the controllers on the simulator (report II.A.1).
+
+    mbot-lab step-test --wheel 0.5          # both wheel-speed setpoints to 0.5 m/s from rest
+    mbot-lab step-test --body               # 0.25, 0.5, 1 m/s forward; π/8, π/2, π rad/s turns
+    mbot-lab step-test --wheel 0.5 --csv wheel.csv --json
+
+Metrics on the true speeds at the physics rate: rise time (10–90 %), settling time (±5 %),
+overshoot [%], steady-state error (mean of the last 0.5 s − setpoint).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+
+from mbot_lab.commands._options import add_stack_options, print_json
+from mbot_lab.errors import MbotLabError
+
+NAME = "step-test"
+HELP = "wheel-speed (--wheel V) or body-velocity (--body) step responses on the simulator"
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from mbot_lab.sim.options import add_sim_options
+
+    what = parser.add_mutually_exclusive_group(required=True)
+    what.add_argument("--wheel", type=float, metavar="V", help="wheel speed step [m/s]")
+    what.add_argument("--body", action="store_true", help="the report's body-velocity sequences")
+    parser.add_argument("--duration", type=float, default=2.0, metavar="S",
+                        help="length of the wheel step (default 2 s)")
+    parser.add_argument("--csv", metavar="FILE", help="write the time series to a CSV file")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    add_sim_options(parser, world="square")
+    add_stack_options(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mbot_lab.sim.experiments import body_step_test, wheel_step_test
+    from mbot_lab.sim.options import sim_kwargs
+
+    kwargs = sim_kwargs(args)
+    kwargs.pop("gyrodometry")
+    if args.wheel is not None:
+        if args.wheel == 0 or args.duration <= 0.5:
+            raise MbotLabError("--wheel must be non-zero and --duration longer than 0.5 s")
+        result = wheel_step_test(args.wheel, args.duration, args.world, **kwargs)
+        summary = {"test": "wheel", "setpoint": args.wheel, "left": result["left"],
+                   "right": result["right"]}
+        rows = [("t_s", "left_m_s", "right_m_s")] + list(zip(result["series"]["t"],
+                                                              result["series"]["left"],
+                                                              result["series"]["right"]))
+    else:
+        result = body_step_test(world=args.world, **kwargs)
+        summary = {"test": "body", "segments": [{k: v for k, v in s.items() if k != "series"}
+                                                for s in result["segments"]]}
+        rows = [("segment", "axis", "setpoint", "t_s", "v_m_s", "w_rad_s")]
+        for i, s in enumerate(result["segments"]):
+            rows += [(i, s["axis"], s["setpoint"], t, v, w)
+                     for t, v, w in zip(s["series"]["t"], s["series"]["v"], s["series"]["w"])]
+    if args.csv:
+        with open(args.csv, "w", newline="") as handle:
+            csv.writer(handle).writerows(rows)
+        summary["csv"] = args.csv
+    if args.json:
+        print_json(summary)
+    else:
+        items = ([("left", summary["left"]), ("right", summary["right"])] if args.wheel is not None
+                 else [(f"{s['axis']} {s['setpoint']:.3f}", s) for s in summary["segments"]])
+        for label, m in items:
+            print(f"{label:16s} rise {_fmt(m['rise_time_s'])} s  settle {_fmt(m['settling_time_s'])} s  "
+                  f"overshoot {m['overshoot_pct']:.1f} %  steady-state error {m['steady_state_error']:+.4f}")
+    return 0
+
+
+def _fmt(value) -> str:
+    return "  —  " if value is None else f"{value:.3f}"

@@ -1,0 +1,109 @@
+"""Exploration on the simulator: the full stack (SLAM, exploration, A*, motion controller) until
+exploration ends or a time limit, scored as the course scores it.
+
+``run_exploration(world, seed)`` returns ``explored_fraction`` (of the world's free area a robot
+of this radius can reach from the start, the part the SLAM map has observed: log-odds ≠ 0),
+``mapped_free_fraction`` (the part it shows free: the cells at a wall's face that the map marks
+occupied count against it), ``return_error_m``
+(true distance from the start pose at the end; the course's rule is 0.05 m), ``sim_time_s``,
+``wall_s``, ``distance_m`` (driven, from TRUE_POSE), the explorer's final state and reason.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from mbot_lab import messages as m
+from mbot_lab.bus import Bus
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+__all__ = ["run_exploration"]
+
+
+def run_exploration(world: str = "small-dungeon", seed: int = 0, time_limit_s: float = 900.0,
+                    registry=None, particles: int = 300, mode: str = "slam",
+                    meters_per_cell: float = 0.05, progress=None) -> dict:
+    """Run one exploration; `progress(summary)` is called about every simulated 30 s."""
+    from mbot_lab.components import REFERENCE
+    from mbot_lab.sources.sim import SimSource
+    from mbot_lab.stack import Stack
+
+    registry = registry or REFERENCE
+    sim = SimSource(world, seed=seed, registry=registry)
+    bus = Bus()
+    sim.attach(bus)
+    start = sim.start_pose
+    # An unknown map that covers the world with a 1 m margin (the SLAM node's default is a 10 m
+    # square around the origin, smaller than large-dungeon).
+    x0, y0, x1, y1 = sim.world.bounds
+    margin = 1.0
+    blank = OccupancyGrid.empty(x1 - x0 + 2 * margin, y1 - y0 + 2 * margin, meters_per_cell,
+                                origin=(x0 - margin, y0 - margin))
+    stack = Stack(bus, sim.robot, registry, mode=mode, particles=particles, seed=seed,
+                  start=(start.x, start.y, start.theta), grid=blank)
+    driven = {"d": 0.0, "last": None}
+
+    def on_truth(pose):
+        last = driven["last"]
+        if last is not None:
+            driven["d"] += math.hypot(pose.x - last.x, pose.y - last.y)
+        driven["last"] = pose
+
+    bus.subscribe(m.TRUE_POSE, on_truth)
+    events = []
+    stack.on_event = lambda text, level="info": events.append((sim.utime, level, text))
+    stack.start_exploration()
+    end = int(time_limit_s * 1e6)
+    t0 = time.perf_counter()
+    next_report = 30_000_000
+    while sim.utime < end and sim.step():
+        stack.tick(sim.utime)
+        if stack.explorer is not None and stack.explorer.done:
+            # let the robot settle (the controller's last command), then stop
+            settle = sim.utime + 500_000
+            while sim.utime < settle and sim.step():
+                stack.tick(sim.utime)
+            break
+        if progress is not None and sim.utime >= next_report:
+            next_report += 30_000_000
+            progress(_summary(sim, stack, driven, t0, world, seed, events))
+    out = _summary(sim, stack, driven, t0, world, seed, events)
+    sim.close()
+    return out
+
+
+def _summary(sim, stack, driven, t0, world, seed, events) -> dict:
+    truth = sim.true_pose
+    start = sim.start_pose
+    grid = stack.latest_map
+    explored = mapped_free = 0.0
+    if grid is not None:
+        reachable = sim.world.reachable(start, sim.robot.robot_radius, meters_per_cell=grid.meters_per_cell)
+        world_grid = sim.world.occupancy_grid(grid.meters_per_cell)
+        rows, cols = np.nonzero(reachable)
+        x, y = world_grid.cell_to_world(cols, rows)
+        cx, cy = grid.world_to_cell(x, y)
+        inside = grid.contains(cx, cy)
+        values = np.zeros(len(rows), dtype=np.int8)
+        values[inside] = grid.cells[cy[inside], cx[inside]]
+        explored = float((values != 0).mean()) if len(values) else 0.0
+        mapped_free = float((values < 0).mean()) if len(values) else 0.0
+    status = stack.explorer.status if stack.explorer is not None else None
+    return {
+        "world": world, "seed": seed,
+        "explored_fraction": explored,
+        "mapped_free_fraction": mapped_free,
+        "return_error_m": math.hypot(truth.x - start.x, truth.y - start.y),
+        "sim_time_s": sim.utime * 1e-6,
+        "wall_s": time.perf_counter() - t0,
+        "distance_m": driven["d"],
+        "state": getattr(status, "state", None),
+        "reason": getattr(status, "reason", None),
+        "plans": getattr(status, "plans", None),
+        "slam_pose_error_m": (None if stack.pose is None else
+                              math.hypot(stack.pose.x - truth.x, stack.pose.y - truth.y)),
+        "events": [e[2] for e in events if e[1] != "info"][:10],
+    }

@@ -1,0 +1,45 @@
+"""The stubs of this area expose the reference's names and signatures, and say what to write."""
+
+import importlib
+import inspect
+
+import pytest
+
+from mbot_lab.components import Registry, public_api
+from mbot_lab.config import preset
+from mbot_lab.errors import StubNotImplemented
+from mbot_lab.messages import Encoders
+
+COMPONENTS = ["control.pid", "control.calibration", "control.wheel_speed", "control.body_frame",
+              "control.motion", "odometry.odometry", "odometry.gyrodometry"]
+
+
+@pytest.mark.parametrize("name", COMPONENTS)
+def test_stub_matches_reference(name):
+    reference = importlib.import_module(f"mbot_lab.{name}")
+    stub = importlib.import_module(f"assignments.{name}")
+    assert list(stub.__all__) == list(reference.__all__)
+    for attr, obj in public_api(reference).items():
+        theirs = getattr(stub, attr)
+        if inspect.isfunction(obj):
+            assert inspect.signature(theirs) == inspect.signature(obj), attr
+        elif inspect.isclass(obj):
+            for method, fn in vars(obj).items():
+                if inspect.isfunction(fn) and (not method.startswith("_") or method == "__init__"):
+                    assert inspect.signature(getattr(theirs, method)) == inspect.signature(fn), \
+                        f"{attr}.{method}"
+
+
+def test_unfilled_stub_names_the_file_to_write():
+    odometry = Registry(frozenset({"odometry.odometry"})).load("odometry.odometry")
+    odo = odometry.Odometry(preset("mbot-classic"))
+    with pytest.raises(StubNotImplemented, match=r"Odometry.update\(\) in .*odometry.py"):
+        odo.update(Encoders(0, 0, 0, 0, 0))
+
+
+def test_simulated_pico_runs_the_students_odometry():
+    from mbot_lab.sources.sim import SimSource
+
+    sim = SimSource("square", registry=Registry(frozenset({"odometry.odometry"})), lidar=False)
+    with pytest.raises(StubNotImplemented, match="odometry.odometry is still the stub"):
+        sim.run(0.1)

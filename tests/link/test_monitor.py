@@ -1,0 +1,69 @@
+"""`mbot-lab serial monitor`: the user's first check that the Pico talks."""
+
+import json
+
+from mbot_lab.cli import main
+from mbot_lab.link.emulator import PicoEmulator
+from mbot_lab.link.frames import encode_frame
+from mbot_lab.link.topics import CLASSIC, LEGACY, encode_message
+
+
+def _capture(tmp_path, data: bytes):
+    path = tmp_path / "capture.bin"
+    path.write_bytes(data)
+    return str(path)
+
+
+def test_json_from_a_capture_with_garbage(tmp_path, capsys):
+    enc = CLASSIC["MBOT_ENCODERS"]
+    frames = [encode_message(enc, {"utime": i, "ticks": [i, -i, 0], "delta_ticks": [1, -1, 0],
+                                   "delta_time": 40000}) for i in range(3)]
+    bad = bytearray(frames[1])
+    bad[-1] ^= 0xFF
+    data = b"hello" + frames[0] + bytes(bad) + frames[2] + encode_frame(199, bytes(4)) + frames[2][:9]
+    assert main(["serial", "monitor", _capture(tmp_path, data), "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [l["utime"] for l in lines[:-1]] == [0, 2]
+    assert lines[0] == {"topic": 221, "name": "MBOT_ENCODERS", "utime": 0, "ticks": [0, 0, 0],
+                        "delta_ticks": [1, -1, 0], "delta_time": 40000}
+    errors = lines[-1]["errors"]
+    assert errors["bad_checksum"] == 1 and errors["unknown_topic"] == 1
+    assert errors["truncated"] == 1 and errors["garbage_bytes"] >= 5
+    assert lines[-1]["messages"] == 2
+
+
+def test_count_and_text_output(tmp_path, capsys):
+    t = LEGACY["MBOT_MOTOR_COMMAND"]
+    data = b"".join(encode_message(t, {"utime": i, "trans_v": 0.5, "angular_v": 0.0})
+                    for i in range(10))
+    assert main(["serial", "monitor", _capture(tmp_path, data), "--legacy", "--count", "4"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 5
+    assert out[0] == "230 MBOT_MOTOR_COMMAND utime=0 trans_v=0.5 angular_v=0"
+    assert out[-1].startswith("4 messages; errors: none")
+
+
+def test_monitor_on_the_emulated_pico(capsys):
+    with PicoEmulator() as pico:
+        assert main(["serial", "monitor", pico.path, "--count", "6", "--json"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    names = [l["name"] for l in lines[:-1]]
+    assert names == ["MBOT_ENCODERS", "MBOT_ODOMETRY", "MBOT_IMU", "MBOT_VEL", "MBOT_MOTOR_VEL",
+                     "MBOT_MOTOR_PWM"]        # the firmware's order within one control tick
+    assert lines[-1]["messages"] == 6
+
+
+def test_wrong_generation_says_so(tmp_path, capsys):
+    data = encode_message(CLASSIC["MBOT_IMU"], {"utime": 1, "gyro": [0] * 3, "accel": [0] * 3,
+                                                 "mag": [0] * 3, "angles_rpy": [0] * 3,
+                                                 "angles_quat": [0] * 4, "temp": 0})
+    assert main(["serial", "monitor", _capture(tmp_path, data * 3), "--legacy"]) == 1
+    err = capsys.readouterr().err
+    assert "no messages decoded" in err and "without --legacy" in err
+
+
+def test_missing_port_is_one_sentence(capsys):
+    assert main(["serial", "monitor", "/dev/ttyACM_nonexistent"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("mbot-lab: Pico serial port /dev/ttyACM_nonexistent does not exist")
+    assert "\n" not in err

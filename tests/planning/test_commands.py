@@ -1,0 +1,54 @@
+import json
+import sys
+
+from mbot_lab.cli import main
+from mbot_lab.paths import ASTAR, MOVINGAI
+
+
+def test_plan_test_json_has_passed_total_and_both_tables(capsys):
+    assert main(["plan-test", "maze", "narrow", "--repeats", "2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"] == report["total"] == 9
+    assert set(report["successful"]) == set(report["failed"]) == {"maze", "narrow"}
+    row = report["successful"]["maze"]
+    assert row["attempts"] == 8 and row["min"] <= row["median"] <= row["max"]
+    assert report["failed"]["maze"] is None and report["failed"]["narrow"]["attempts"] == 6
+
+
+def test_plan_test_text_prints_the_two_tables(capsys):
+    assert main(["plan-test", "convex", "--repeats", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "Successful planning attempts (µs)" in out and "Failed planning attempts (µs)" in out
+    assert "4/4 cases passed" in out
+
+
+def test_plan_one_path_and_no_path_exit_codes(capsys):
+    assert main(["plan", str(ASTAR / "maze.map"), "--start", "0", "0", "--goal", "-1.4", "1.9",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ok"] and out["poses"][0][:2] == [0.0, 0.0] and out["poses"][-1][:2] == [-1.4, 1.9]
+    assert main(["plan", str(ASTAR / "narrow.map"), "--start", "0", "-5", "--goal", "0", "5"]) == 1
+    assert "cannot be reached" in capsys.readouterr().out
+    assert main(["plan-test", "nowhere"]) == 2
+
+
+def test_bench_runs_without_the_optional_peers(monkeypatch):
+    from mbot_lab.bench import planning as bench
+    from mbot_lab.planning import astar
+
+    for name in ("tcod", "tcod.path", "networkx"):
+        monkeypatch.setitem(sys.modules, name, None)   # import now raises ImportError
+    assert set(bench.available_peers()) == {"heapq"}
+    result = bench.peer_benchmark(ASTAR, astar, repeats=1, slow_repeats=1)
+    assert result["skipped_peers"] == ["tcod", "networkx"]
+    assert result["ours_matches_should_exist"] and result["cases"] == 23
+    assert result["planners"]["heapq"]["max_length_difference_to_ours"] < 1e-9
+    assert result["targets"]["found_2x_faster_than_heapq"]
+
+
+def test_bench_movingai_reports_every_scenario_optimal():
+    from mbot_lab.bench.planning import movingai_benchmark
+    from mbot_lab.planning.astar import plan_cells
+
+    result = movingai_benchmark(MOVINGAI, plan_cells)
+    assert result["scenarios"] == result["optimal"] == 591 and result["all_optimal"]
