@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 
+from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
@@ -96,6 +97,13 @@ class MbotLabApp(App):
         yield Footer()
 
     def on_mount(self) -> None:
+        # Kept, because queries go to the active screen and the help screen may be on top.
+        self.map_view = self.query_one(MapView)
+        self.plot_view = self.query_one(PlotView)
+        self.pose_panel = self.query_one(PosePanel)
+        self.event_log = self.query_one(RichLog)
+        self.side = self.query_one("#side")
+        self.side.set_class(self.size.width < 70, "hidden")
         if self.autostart:
             self.runner.start()
         self.set_interval(1.0 / self.fps, self.sample)
@@ -103,7 +111,9 @@ class MbotLabApp(App):
 
     def on_resize(self, event) -> None:
         # Below 70 columns the map gets the whole width; the panel returns when there is room.
-        self.query_one("#side").set_class(event.size.width < 70, "hidden")
+        side = getattr(self, "side", None)
+        if side is not None:
+            side.set_class(event.size.width < 70, "hidden")
 
     async def on_unmount(self) -> None:
         self.runner.stop()
@@ -113,7 +123,7 @@ class MbotLabApp(App):
     def sample(self) -> None:
         snap = self.runner.snapshot
         self._frame += 1
-        map_view = self.query_one(MapView)
+        map_view = self.map_view
         if not self._fitted and snap.grid is not None and map_view.size.width:
             map_view.scene = MapScene(grid=snap.grid)
             map_view.fit_grid()
@@ -125,8 +135,8 @@ class MbotLabApp(App):
                                    frontiers=snap.frontiers))
         # The panel changes every frame while driving; half the map's rate keeps the bytes down.
         if self._frame % 2 == 0 or snap.paused:
-            self.query_one(PosePanel).snapshot = snap
-        plots = self.query_one(PlotView)
+            self.pose_panel.snapshot = snap
+        plots = self.plot_view
         if not plots.has_class("hidden") and self._frame % 3 == 0:
             plots.show(snap)
         self._show_events()
@@ -136,9 +146,7 @@ class MbotLabApp(App):
         new = runner.event_count - self._events_shown
         if new <= 0:
             return
-        log = self.query_one(RichLog)
-        from rich.text import Text
-
+        log = self.event_log
         for event in list(runner.events)[-min(new, len(runner.events)):]:
             log.write(Text(f"{event.utime / 1e6:7.1f}  {event.text}", style=LEVEL_STYLE[event.level]))
         self._events_shown = runner.event_count
@@ -172,14 +180,13 @@ class MbotLabApp(App):
         self.runner.submit(self.runner.stack.cycle_mode)
 
     def action_zoom(self, direction: int) -> None:
-        map_view = self.query_one(MapView)
-        map_view.zoom_in() if direction > 0 else map_view.zoom_out()
+        self.map_view.zoom_in() if direction > 0 else self.map_view.zoom_out()
 
     def action_center(self) -> None:
-        self.query_one(MapView).center_on_robot()
+        self.map_view.center_on_robot()
 
     def action_pan(self, dx: int, dy: int) -> None:
-        self.query_one(MapView).pan(dx, dy)
+        self.map_view.pan(dx, dy)
 
     def action_record(self) -> None:
         self.runner.toggle_recording()
@@ -196,7 +203,7 @@ class MbotLabApp(App):
             self.runner.submit(lambda: source.seek(source.utime + int(seconds * 1e6)))
 
     def action_plots(self) -> None:
-        for widget in (self.query_one(MapView), self.query_one(PlotView)):
+        for widget in (self.map_view, self.plot_view):
             widget.toggle_class("hidden")
 
     def action_help(self) -> None:

@@ -18,7 +18,6 @@ import json
 import os
 import sys
 import time
-import warnings
 
 from mbot_lab.commands._options import robot_from_args
 from mbot_lab.config import PRESETS
@@ -139,7 +138,7 @@ class _Printer:
     def show(self, msg) -> None:
         self.count += 1
         if self.as_json:
-            print(json.dumps(msg.as_dict(), default=_jsonable), flush=True)
+            print(json.dumps(msg.as_dict()), flush=True)
         else:
             fields = " ".join(f"{k}={_fmt(v)}" for k, v in msg.fields.items())
             print(f"{msg.topic} {msg.name} {fields}", flush=True)
@@ -151,12 +150,6 @@ def _fmt(value) -> str:
     if isinstance(value, list):
         return "[" + ",".join(_fmt(v) for v in value) + "]"
     return str(value)
-
-
-def _jsonable(value):
-    if isinstance(value, float):
-        return repr(value)
-    raise TypeError(type(value).__name__)
 
 
 def run_emulate(args: argparse.Namespace) -> int:

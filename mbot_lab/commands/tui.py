@@ -77,7 +77,9 @@ def build_session(args: argparse.Namespace):
         from mbot_lab.sources.sim import SimSource
 
         robot = robot_from_args(args)
-        source = SimSource(world=args.world, seed=args.seed, robot=robot, registry=registry)
+        # Odometry in the world frame, so the panel compares odometry, SLAM and truth directly.
+        source = SimSource(world=args.world, seed=args.seed, robot=robot, registry=registry,
+                           world_odometry=True)
         pose = source.true_pose
         start = (pose.x, pose.y, pose.theta)
         mode = args.mode or "slam"

@@ -345,6 +345,7 @@ class PicoEmulator(_Device):
         self._offset = 0
         self._last_sync = -math.inf
         self._last_utime = 0
+        self._last_tick = 0.0
 
     # What tests look at.
     @property
@@ -407,11 +408,14 @@ class PicoEmulator(_Device):
     def _on_tick(self, now: float) -> None:
         if now - self._last_sync > self.watchdog:
             self.comms_ok = False
+        # Integrate over the time that really passed (a loaded machine delays ticks), so the
+        # emulated robot keeps up with the wall clock the host runs on.
+        dt = min(max(now - self._last_tick, 0.0), 0.2) if self._last_tick else self.period
+        self._last_tick = now
         if self.sim is not None:
-            self._sim_tick()
+            self._sim_tick(dt)
             return
         self.model.set_wheels(*(self._wheel_targets() if self.comms_ok else (0.0, 0.0)))
-        dt = self.period
         d_left, d_right = self.model.step(dt)
         self._integrate_odometry(d_left, d_right)
         if not self.comms_ok:
@@ -428,14 +432,14 @@ class PicoEmulator(_Device):
     _SIM_TOPICS_LEGACY = {"MBOT_ENCODERS": "MBOT_ENCODERS", "ODOMETRY": "ODOMETRY",
                           "MBOT_IMU": "MBOT_IMU"}
 
-    def _sim_tick(self) -> None:
+    def _sim_tick(self, dt: float) -> None:
         import dataclasses
 
         pico_us = self._pico_us()
         # The firmware holds its last command for as long as TIMESYNC keeps coming (and across
         # a watchdog stop); the simulated loop expects it repeated, so repeat it.
         self.sim.command(self.mode, self.command, pico_us)
-        out = self.sim.step(self.period, pico_us, self.comms_ok)
+        out = self.sim.step(dt, pico_us, self.comms_ok)
         if not self.comms_ok:
             return
         names = self._SIM_TOPICS_LEGACY if self.legacy else self._SIM_TOPICS

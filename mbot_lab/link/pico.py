@@ -100,6 +100,10 @@ class PicoLink:
         try:
             if self._port is not None:
                 self._write_stop()
+                try:
+                    self._port.flush()  # the stop must leave before the port closes
+                except (serial.SerialException, OSError):
+                    pass
                 self._close_port()
         finally:
             self._closing = False

@@ -216,9 +216,16 @@ def _encoders_classic(v, robot):
                       int(v["delta_ticks"][0]), int(v["delta_ticks"][1]), int(v["delta_time"]))
 
 
+def _clamp(value: int, bits: int) -> int:
+    """Saturate to a signed integer field (a long gap must not make the struct unpackable)."""
+    top = 2 ** (bits - 1)
+    return max(-top, min(top - 1, int(value)))
+
+
 def _encoders_classic_fields(msg, robot):
     return {"utime": int(msg.utime), "ticks": [msg.left_ticks, msg.right_ticks, 0],
-            "delta_ticks": [msg.left_delta, msg.right_delta, 0], "delta_time": int(msg.delta_time)}
+            "delta_ticks": [_clamp(msg.left_delta, 32), _clamp(msg.right_delta, 32), 0],
+            "delta_time": _clamp(msg.delta_time, 32)}
 
 
 def _encoders_legacy(v, robot):
@@ -228,7 +235,7 @@ def _encoders_legacy(v, robot):
 
 def _encoders_legacy_fields(msg, robot):
     return {"utime": int(msg.utime), "leftticks": msg.left_ticks, "rightticks": msg.right_ticks,
-            "left_delta": msg.left_delta, "right_delta": msg.right_delta}
+            "left_delta": _clamp(msg.left_delta, 16), "right_delta": _clamp(msg.right_delta, 16)}
 
 
 def _pwm(v, robot):

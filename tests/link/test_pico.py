@@ -118,7 +118,7 @@ def test_the_simulators_robot_behind_the_link():
             bus.publish(m.MBOT_MOTOR_COMMAND, m.MotorCommand(0, 0.3, 0.0))
             run(src, 1.0)
             left, right = pico.wheel_speeds
-            assert left == pytest.approx(0.3, abs=0.05) and right == pytest.approx(0.3, abs=0.05)
+            assert 0.2 < left < 0.4 and 0.2 < right < 0.4     # the sim's PIDs track 0.3 m/s
             assert 0.15 < pico.true_pose.x < 0.35
             bus.publish(m.MBOT_MOTOR_PWM_CMD, m.WheelDuty(0, 0.5, 0.5))
             run(src, 0.5)

@@ -136,3 +136,43 @@ def test_help_screen_lists_the_keys():
             assert app.screen is app.screen_stack[0]
 
     asyncio.run(scenario())
+
+
+def test_replay_pauses_changes_speed_and_seeks():
+    from mbot_lab.paths import DRIVE_SQUARE_LOG
+
+    app, runner = make_app("--replay", str(DRIVE_SQUARE_LOG))
+
+    async def scenario():
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot, runner, 3.0)
+            assert runner.snapshot.source.startswith("replay:") and runner.snapshot.slam is not None
+            await pilot.press("p")
+            assert runner.paused
+            await pilot.press("p", "full_stop")
+            assert not runner.paused and runner.speed == 2.0
+            before = runner.source.utime
+            await pilot.press("right_square_bracket")
+            runner.step_once()
+            assert runner.source.utime - before >= 5_000_000
+            assert 0.0 < runner.source.progress < 1.0
+
+    asyncio.run(scenario())
+
+
+def test_a_narrow_terminal_gives_the_map_the_whole_width_and_plots_toggle():
+    app, runner = make_app()
+
+    async def scenario():
+        async with app.run_test(size=(60, 20)) as pilot:
+            await settle(app, pilot, runner, 1.0)
+            assert app.side.has_class("hidden")
+            assert app.map_view.size.width == 60
+            await pilot.press("v")
+            await settle(app, pilot, runner, 1.0)
+            assert app.map_view.has_class("hidden") and not app.plot_view.has_class("hidden")
+            await pilot.press("v")
+            await pilot.pause()
+            assert not app.map_view.has_class("hidden")
+
+    asyncio.run(scenario())
