@@ -22,11 +22,21 @@ def discover(package) -> list:
     return sorted((m for m in modules if hasattr(m, "NAME")), key=lambda m: m.NAME)
 
 
+class OneLineHelp(argparse.RawDescriptionHelpFormatter):
+    """Docstring descriptions as written, and the subcommand helps in one column from position 20,
+    so every subcommand, however long its name, is listed on one line."""
+
+    def __init__(self, prog: str) -> None:
+        super().__init__(prog, max_help_position=20)
+        self._action_max_length = 18
+
+
 def add_subcommands(parser: argparse.ArgumentParser, package, dest: str) -> None:
     sub = parser.add_subparsers(dest=dest, metavar="COMMAND", required=True)
     for module in discover(package):
         child = sub.add_parser(module.NAME, help=module.HELP, description=module.__doc__,
-                               formatter_class=argparse.RawDescriptionHelpFormatter)
+                               formatter_class=OneLineHelp)
+        child.prog = f"{parser.prog} {module.NAME}"
         module.configure(child)
         if hasattr(module, "run"):
             child.set_defaults(_run=module.run)
@@ -37,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog="mbot-lab", description="The ROB 550 BotLab pipeline for the MBot: simulate, drive, "
-        "replay, grade.")
+        "replay, grade.", formatter_class=OneLineHelp)
     parser.add_argument("--version", action="version", version=f"mbot-lab {__version__}")
     add_subcommands(parser, commands, "command")
     return parser

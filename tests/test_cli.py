@@ -1,6 +1,7 @@
 """The `mbot-lab` command: every subcommand is listed with a line of help and has --help."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -14,16 +15,23 @@ COMMANDS = [module.NAME for module in discover(commands)]
 
 
 def _run(*args):
+    env = dict(os.environ, COLUMNS="80")
     return subprocess.run([sys.executable, "-m", "mbot_lab.cli", *args], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=120, env=env)
 
 
-def test_help_lists_every_subcommand_with_one_line():
-    result = _run("--help")
+@pytest.mark.parametrize("package", ["commands", "bench"])
+def test_help_lists_every_subcommand_on_one_line_of_80_columns(package):
+    from mbot_lab import bench
+
+    modules = discover(commands if package == "commands" else bench)
+    result = _run("--help") if package == "commands" else _run("bench", "--help")
     assert result.returncode == 0
-    for module in discover(commands):
-        line = next(l for l in result.stdout.splitlines() if l.strip().startswith(module.NAME + " "))
-        assert module.HELP.split()[0] in line
+    lines = result.stdout.splitlines()
+    for module in modules:
+        line = next(l for l in lines if l.strip().startswith(module.NAME + " "))
+        assert line.split(None, 1)[1].strip() == module.HELP
+        assert len(line) <= 80
 
 
 @pytest.mark.parametrize("name", COMMANDS)

@@ -12,13 +12,19 @@ from mbot_lab.errors import ComponentError, ConfigError, StubNotImplemented
 COMPONENTS = component_names()
 
 
+def _parameters(fn):
+    """Names, kinds and defaults of a callable's parameters (annotations may be spelled differently)."""
+    return [(p.name, p.kind, repr(p.default)) for p in inspect.signature(fn).parameters.values()]
+
+
 def _signatures(obj):
     """Comparable signatures of a function, or of a class's constructor and public methods."""
     if inspect.isclass(obj):
-        return {name: str(inspect.signature(member)) for name, member in vars(obj).items()
-                if inspect.isfunction(member) and (not name.startswith("_") or name == "__init__")}
+        return {name: _parameters(getattr(obj, name)) for name in dir(obj)
+                if (not name.startswith("_") or name == "__init__")
+                and inspect.isfunction(getattr(obj, name))}
     if callable(obj):
-        return str(inspect.signature(obj))
+        return _parameters(obj)
     return type(obj).__name__
 
 

@@ -15,7 +15,7 @@ import argparse
 from mbot_lab.commands._options import print_json, registry_from_args
 
 NAME = "exploration"
-HELP = "frontier exploration on the simulator: explored fraction, return error, time, distance"
+HELP = "exploration on the simulator: coverage, return error"
 
 TARGET_FRACTION = 0.95
 TARGET_RETURN_M = 0.05

@@ -31,7 +31,7 @@ from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import ASTAR, MOVINGAI
 
 NAME = "planning"
-HELP = "A* optimality on MovingAI scenarios and speed against tcod, networkx and heapq A*"
+HELP = "A* optimality (MovingAI) and speed against peers"
 
 SQRT2 = math.sqrt(2.0)
 MOVES = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))

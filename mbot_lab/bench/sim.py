@@ -12,7 +12,7 @@ import time
 from mbot_lab.commands._options import print_json
 
 NAME = "sim"
-HELP = "simulator real-time factor with the lidar on (JSON key realtime_factor)"
+HELP = "simulator real-time factor with the lidar on"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -24,7 +24,7 @@ from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.sources.replay import ReplaySource
 
 NAME = "slam"
-HELP = "particle-filter update, mapping update and full-SLAM replay timings (JSON)"
+HELP = "particle filter, mapping and full-SLAM timings"
 
 COUNTS = (100, 300, 500, 1000, 2000, 5000, 10000)
 LOG = "tests/data/logs/sweep_drive_square_10mx10m_5cm.log"

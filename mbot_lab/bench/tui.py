@@ -21,7 +21,7 @@ import numpy as np
 from mbot_lab.commands._options import print_json
 
 NAME = "tui"
-HELP = "map render time per frame and terminal bytes per second while driving"
+HELP = "map render time and terminal bytes per second"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -8,7 +8,7 @@ from mbot_lab import bench
 from mbot_lab.cli import add_subcommands
 
 NAME = "bench"
-HELP = "benchmarks that print JSON (sim, slam, planning, tui, ...)"
+HELP = "benchmarks that print JSON"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

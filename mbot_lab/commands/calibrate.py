@@ -14,7 +14,7 @@ from dataclasses import asdict
 from mbot_lab.commands._options import add_stack_options, print_json
 
 NAME = "calibrate"
-HELP = "duty sweep on the simulator, linear fit per wheel and direction, write the calibration file"
+HELP = "duty sweep and duty↔speed fit per wheel and direction"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

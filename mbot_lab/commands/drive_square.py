@@ -16,7 +16,7 @@ from mbot_lab.commands._options import add_stack_options, print_json
 from mbot_lab.errors import MbotLabError
 
 NAME = "drive-square"
-HELP = "drive a square with the motion controller on the simulator; final error and odometry drift"
+HELP = "drive the square with the RTR controller; final error"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -8,7 +8,7 @@ from mbot_lab.commands._options import print_json
 from mbot_lab.logs.info import format_summary, summarize
 
 NAME = "log"
-HELP = "inspect LCM logs (info: channels, types, counts, rates)"
+HELP = "inspect LCM logs: channels, types, counts, rates"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

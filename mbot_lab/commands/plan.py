@@ -14,7 +14,7 @@ from dataclasses import replace
 from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
 
 NAME = "plan"
-HELP = "plan one A* path on a .map from --start X Y to --goal X Y"
+HELP = "plan one A* path on a .map from --start to --goal"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

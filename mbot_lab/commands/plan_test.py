@@ -24,7 +24,7 @@ from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import ASTAR
 
 NAME = "plan-test"
-HELP = "run the BotLab A* test cases and print the timing tables (report Tables VI/VII)"
+HELP = "the BotLab A* test cases and their timing tables"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -34,7 +34,7 @@ from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
 from mbot_lab.sources.replay import ReplaySource
 
 NAME = "replay"
-HELP = "run mapping / localization / SLAM on an LCM log and score it against its ground truth"
+HELP = "mapping, localization or SLAM on a log, scored"
 
 LOG_PREFIX = "LOG/"  # the log's own SLAM channels are replayed under this prefix
 

@@ -25,7 +25,7 @@ from mbot_lab.errors import MbotLabError
 from mbot_lab.link.topics import MessageDecoder, table
 
 NAME = "serial"
-HELP = "talk to the Pico over serial (monitor: decode and print; emulate: a fake robot on a pty)"
+HELP = "talk to the Pico (monitor: decode; emulate: a fake one)"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

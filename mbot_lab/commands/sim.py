@@ -20,7 +20,7 @@ from mbot_lab.commands._options import add_stack_options, print_json
 from mbot_lab.errors import MbotLabError
 
 NAME = "sim"
-HELP = "run the simulated MBot headless (drive the world's route, record an LCM log)"
+HELP = "run the simulator headless, record an LCM log"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

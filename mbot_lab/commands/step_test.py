@@ -17,7 +17,7 @@ from mbot_lab.commands._options import add_stack_options, print_json
 from mbot_lab.errors import MbotLabError
 
 NAME = "step-test"
-HELP = "wheel-speed (--wheel V) or body-velocity (--body) step responses on the simulator"
+HELP = "wheel-speed or body-velocity step responses"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

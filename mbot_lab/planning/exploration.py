@@ -65,6 +65,8 @@ class ExplorationParams:
         home_tolerance: the return home is complete within this distance [m].
         gone_fraction: the target frontier is gone when fewer of its cells are still frontier.
         size_bonus: metres of path cost one frontier cell is worth when ranking frontiers.
+        min_unknown_area: a frontier whose unknown side within candidate_radius is smaller than
+            this is a hole in the map (a wall's face, a corner the beams graze), not worth a trip [m²].
         stall_time: a target the robot has not come closer to for this long counts as reached
             (the controller stopped short of it) [s of message time].
         home_attempts: plans home before giving up on getting within home_tolerance.
@@ -78,6 +80,7 @@ class ExplorationParams:
     home_tolerance: float = 0.03
     gone_fraction: float = 0.3
     size_bonus: float = 0.0
+    min_unknown_area: float = 0.0
     stall_time: float = 6.0
     home_attempts: int = 3
 
@@ -119,6 +122,7 @@ class Explorer:
         self.frontier_count = 0
         self.skipped_count = 0       # frontiers left out: reached once and still there
         self.unreachable_count = 0
+        self.small_count = 0         # frontiers with too little unknown behind them
         self.plans = 0
         self.frontier_cells = np.zeros((0, 2), dtype=np.int64)   # of the last decision
         self._progress = (None, 0)       # (pose when the robot last moved, utime then)
@@ -190,7 +194,8 @@ class Explorer:
             skipped = self.frontier_count - len(frontiers) + self.skipped_count
             if frontiers or skipped:
                 self.reason = (f"no reachable frontier left ({self.unreachable_count} unreachable, "
-                               f"{skipped} not observable from where the robot can go)")
+                               f"{skipped} not observable from where the robot can go, "
+                               f"{self.small_count} too small)")
             else:
                 self.reason = "no frontier left"
             return self._return_home(planner, pose, first=True)
@@ -212,6 +217,7 @@ class Explorer:
             return None
         start = self._start_cell(planner, pose)
         self.unreachable_count = 0
+        self.small_count = 0
         if start is None:
             self.unreachable_count = len(frontiers)
             return None
@@ -231,6 +237,10 @@ class Explorer:
             r1, c1 = f.cells.max(axis=0) + radius + 1
             window = (slice(r0, r1), slice(c0, c1))
             near[window] = ndimage.binary_dilation(near[window], structure=disk)
+            unknown_area = np.count_nonzero(near[window] & (grid.cells[window] == 0)) * res * res
+            if unknown_area < self.params.min_unknown_area:
+                self.small_count += 1
+                continue
             candidates = near & reachable & ~too_close
             if not candidates.any():
                 self.unreachable_count += 1
