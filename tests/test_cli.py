@@ -67,3 +67,15 @@ def test_truncated_log_is_a_warning_not_a_failure(tmp_path):
     assert result.returncode == 0
     data = json.loads(result.stdout)
     assert data["damage"] and "truncated" in data["damage"]
+
+
+def test_an_unfilled_stub_is_one_sentence_naming_component_file_and_function():
+    from mbot_lab.paths import DRIVE_SQUARE_LOG
+
+    result = _run("replay", str(DRIVE_SQUARE_LOG), "--mode", "slam", "--particles", "50",
+                  "--student", "slam.resampling")
+    assert result.returncode == 2
+    message = result.stderr.strip()
+    assert "\n" not in message and "Traceback" not in message
+    assert "slam.resampling" in message and "assignments/slam/resampling.py" in message
+    assert "()" in message  # the function to write
