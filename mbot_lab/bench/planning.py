@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import heapq
 import math
 import statistics
@@ -293,7 +294,10 @@ def peer_benchmark(folder: Path, astar, repeats: int = 7, slow_repeats: int = 1)
     exists = {}
     free_ends = set()
     for grid, blocked, cases in botlab_cell_cases(folder):
+        runner = None
         for name in names:
+            runner = None
+            gc.collect()   # freeing the previous peer's graph (networkx: ~1 s) is not this one's setup
             t0 = time.perf_counter()
             runner = _Ours(blocked, plan_cells) if name == "ours" else peers[name](blocked)
             setup[name][grid] = (time.perf_counter() - t0) * 1e3

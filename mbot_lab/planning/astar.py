@@ -198,28 +198,24 @@ def _jump_table(padded: np.ndarray, dr: int, dc: int) -> np.ndarray:
     neighbour: a side cell s = c ± q (q ⟂ d) is free while the cell behind it, s − d, is blocked, so
     the diagonal that would have reached s without passing c is impossible.
     """
-    # Rotate the grid so that d points along +columns, compute, rotate back.
-    turns = {(0, 1): 0, (1, 0): 1, (0, -1): 2, (-1, 0): 3}[(dr, dc)]
-    g = np.rot90(padded, turns)
+    # Rotate the grid so that d points along +rows: numpy scans axis 0 fastest.
+    turns = {(1, 0): 0, (0, -1): 1, (-1, 0): 2, (0, 1): 3}[(dr, dc)]
+    g = np.ascontiguousarray(np.rot90(padded, turns))
     free = ~g
     forced = np.zeros_like(g)
-    # side cells: rows above and below; "behind" = previous column.
-    forced[1:-1, 1:] = free[1:-1, 1:] & (
-        (free[:-2, 1:] & g[:-2, :-1]) | (free[2:, 1:] & g[2:, :-1]))
-    event = g | forced
-    cols = g.shape[1]
-    j = np.arange(cols)
-    big = np.iinfo(np.int64).max // 4
-    marks = np.where(event, j, big)
-    # nearest event at or after each column, then strictly after.
-    after = np.minimum.accumulate(marks[:, ::-1], axis=1)[:, ::-1]
-    nxt = np.full(g.shape, big, dtype=np.int64)
-    nxt[:, :-1] = after[:, 1:]
-    k = nxt - j
-    k = np.where(nxt >= big, 1, k)  # the padding column: never queried from a free cell
-    landed_blocked = np.take_along_axis(g, np.minimum(nxt, cols - 1), axis=1)
-    table = np.where(landed_blocked, -k, k)
-    return np.rot90(table, -turns).copy()
+    # side cells: the columns left and right; "behind": the previous row.
+    forced[1:, 1:-1] = free[1:, 1:-1] & ((free[1:, :-2] & g[:-1, :-2]) | (free[1:, 2:] & g[:-1, 2:]))
+    # Code each event cell as 2·row + (1 for a jump point, 0 for a blocked cell): the running
+    # minimum from below then gives both the nearest event's row and its kind.
+    big = np.int32(1 << 30)
+    rows = np.arange(g.shape[0], dtype=np.int32)[:, None]
+    codes = np.where(g, 2 * rows, np.where(forced, 2 * rows + 1, big)).astype(np.int32)
+    after = np.minimum.accumulate(codes[::-1], axis=0)[::-1]
+    nxt = np.full_like(after, big)
+    nxt[:-1] = after[1:]          # the nearest event strictly after each row
+    k = np.where(nxt < big, (nxt >> 1) - rows, 1)   # the padding row: never queried
+    table = np.where(nxt & 1, k, -k).astype(np.int32)
+    return np.rot90(table, -turns)
 
 
 _INDEX_CACHE: "OrderedDict[tuple, _GridIndex]" = OrderedDict()

@@ -1,7 +1,7 @@
 """The odometry action model (eqs. 8–11)."""
 
 import numpy as np
-from hypothesis import given, strategies as st
+from hypothesis import assume, given, strategies as st
 
 from mbot_lab.geometry import wrap_angle
 from mbot_lab.slam.action_model import ActionParams, motion_deltas, robot_moved, sample_action
@@ -19,12 +19,21 @@ def _relative(a, b):
 
 @given(poses, poses, poses)
 def test_noiseless_motion_moves_each_particle_by_the_odometry_delta_in_its_own_frame(p0, p1, particle):
+    # Below the thresholds the model deliberately does nothing (it moves only when the robot moved).
+    assume(np.hypot(p1[0] - p0[0], p1[1] - p0[1]) > 1e-3)
     rng = np.random.default_rng(0)
     out = sample_action(np.array([particle]), p0, p1, rng, NOISELESS)[0]
     expected = _relative(np.array(p0), np.array(p1))
     got = _relative(np.array(particle), out)
     assert np.allclose(got[:2], expected[:2], atol=1e-6)
     assert abs(wrap_angle(got[2] - expected[2])) < 1e-6
+
+
+def test_a_turn_in_place_turns_every_particle_in_place():
+    particles = np.array([[1.0, 2.0, 0.3], [-1.0, 0.5, -2.0]])
+    out = sample_action(particles, (0.2, 0.1, 0.0), (0.2, 0.1, 0.5), np.random.default_rng(0), NOISELESS)
+    np.testing.assert_allclose(out[:, :2], particles[:, :2], atol=1e-12)
+    np.testing.assert_allclose(wrap_angle(out[:, 2] - particles[:, 2]), 0.5, atol=1e-12)
 
 
 def test_no_motion_means_no_noise():
