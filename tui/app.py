@@ -104,6 +104,8 @@ class MbotLabApp(App):
         self.event_log = self.query_one(RichLog)
         self.side = self.query_one("#side")
         self.side.set_class(self.size.width < 70, "hidden")
+        self.runner.log(f"{self.runner.source.name}: arrows or w/a/d/x drive, g goal, e explore, "
+                        "? all keys")
         if self.autostart:
             self.runner.start()
         self.set_interval(1.0 / self.fps, self.sample)

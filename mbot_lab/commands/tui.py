@@ -83,6 +83,9 @@ def build_session(args: argparse.Namespace):
         pose = source.true_pose
         start = (pose.x, pose.y, pose.theta)
         mode = args.mode or "slam"
+        if grid is None:  # an unknown map over the whole world (the dungeons exceed 10 m)
+            x0, y0, x1, y1 = source.world.bounds
+            grid = OccupancyGrid.empty(x1 - x0 + 2, y1 - y0 + 2, 0.05, origin=(x0 - 1, y0 - 1))
     source.attach(bus)
     stack = Stack(bus, robot, registry, mode=mode, grid=grid, particles=args.particles,
                   seed=args.seed, start=start, truth_channel=truth,
