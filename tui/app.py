@@ -104,12 +104,11 @@ class MbotLabApp(App):
         self.event_log = self.query_one(RichLog)
         self.side = self.query_one("#side")
         self.side.set_class(self.size.width < 70, "hidden")
-        self.runner.log(f"{self.runner.source.name}: arrows or w/a/d/x drive, g goal, e explore, "
-                        "? all keys")
+        self.runner.log(f"{self.runner.source.name}: ? shows the keys")
         if self.autostart:
             self.runner.start()
         self.set_interval(1.0 / self.fps, self.sample)
-        self.sample()
+        self.call_after_refresh(self.sample)  # once the widgets have their sizes
 
     def on_resize(self, event) -> None:
         # Below 70 columns the map gets the whole width; the panel returns when there is room.
