@@ -93,7 +93,7 @@ class MbotLabApp(App):
             yield PlotView(classes="hidden", id="plots")
             with Vertical(id="side"):
                 yield PosePanel(id="pose")
-                yield RichLog(id="log", wrap=True, markup=False, max_lines=300)
+                yield RichLog(id="log", wrap=True, markup=False, max_lines=300, min_width=20)
         yield Footer()
 
     def on_mount(self) -> None:
@@ -149,7 +149,8 @@ class MbotLabApp(App):
             return
         log = self.event_log
         for event in list(runner.events)[-min(new, len(runner.events)):]:
-            log.write(Text(f"{event.utime / 1e6:7.1f}  {event.text}", style=LEVEL_STYLE[event.level]))
+            seconds = (event.utime - runner.start_utime) / 1e6
+            log.write(Text(f"{seconds:5.1f} {event.text}", style=LEVEL_STYLE[event.level]))
         self._events_shown = runner.event_count
 
     # -- actions ---------------------------------------------------------------------------------

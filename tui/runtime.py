@@ -106,7 +106,7 @@ class StackRunner:
         self._last_encoders: m.Encoders | None = None
         self._measured: tuple[float, float] | None = None
         self._ended = False
-        self._start_utime = source.utime
+        self.start_utime = source.utime
         self._wall_clock = getattr(source, "clock", "own") == "wall"
         bus.subscribe_all(self._observe)
         stack.on_event = self.log
@@ -277,7 +277,7 @@ class StackRunner:
         series = {name: (np.array([t for t, _ in d]), np.array([v for _, v in d]))
                   for name, d in list(self._series.items())}
         self.snapshot = Snapshot(
-            utime=self.source.utime, elapsed_s=(self.source.utime - self._start_utime) / 1e6,
+            utime=self.source.utime, elapsed_s=(self.source.utime - self.start_utime) / 1e6,
             source=self.source.name, paused=self.paused, speed=self.speed,
             ended=self._ended, mode=stack.mode,
             slam=latest.get(m.SLAM_POSE), odometry=latest.get(m.ODOMETRY),
