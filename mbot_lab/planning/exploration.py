@@ -8,11 +8,14 @@ The state machine (`Explorer`), fed the SLAM map and pose:
 
 While EXPLORING it keeps one target at a time and follows its path; it picks a new target only when
 
-- the target is reached (within ``reach_tolerance``),
+- the target is reached (within ``reach_tolerance``), or the robot has stopped short of it (no
+  movement for ``stall_time``),
 - the target's frontier is gone (fewer than ``gone_fraction`` of its cells are still frontier cells),
-- or the path crosses a cell that the map now shows blocked —
+- or the path crosses a cell that the map now shows blocked (then it first plans a new path to the
+  same goal, so that it does not hop between two frontiers) —
 
-never on every map update (the report's robot replanned every tick and dithered).
+never on every map update (the report's robot replanned every tick and dithered). A robot outside
+the map ends the exploration as FAILED, with the reason.
 
 Picking a target: one Dijkstra from the robot's cell over the free space (unknown cells blocked, the
 planner's wall cost included) gives the cost to every reachable cell. For each frontier the
