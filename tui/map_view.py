@@ -133,24 +133,32 @@ class MapRenderer:
         return img
 
     def _sample(self, view: Viewport, width: int, rows: int) -> np.ndarray:
+        """Grid codes per pixel: the max over samples spaced less than one pyramid cell apart across
+        the pixel's footprint, so every wall cell lands in some pixel at any zoom and offset."""
         pyramid = self._pyramid
-        y_step = view.meters_per_pixel * (2.0 if self.ascii else 1.0)
+        x_step = view.meters_per_pixel
+        y_step = x_step * (2.0 if self.ascii else 1.0)
         level = 0
         while (level + 1 < len(pyramid.levels)
-               and pyramid.resolution * 2 ** (level + 1) <= view.meters_per_pixel):
+               and pyramid.resolution * 2 ** (level + 1) <= x_step):
             level += 1
-        codes = pyramid.levels[level]
+        codes = pyramid.levels[level].astype(np.int8)
         cell = pyramid.resolution * 2 ** level
-        xs = view.center_x + (np.arange(width) + 0.5 - width / 2) * view.meters_per_pixel
-        ys = view.center_y - (np.arange(rows) + 0.5 - rows / 2) * y_step
+        # strictly less than one cell between samples, so float rounding cannot skip a cell
+        kx, ky = (int(step / cell + 1e-9) + 1 for step in (x_step, y_step))
+        left = view.center_x + (np.arange(width) - width / 2) * x_step
+        top = view.center_y - (np.arange(rows) - rows / 2) * y_step
+        xs = left[:, None] + (np.arange(kx) + 0.5) / kx * x_step            # (width, kx)
+        ys = top[:, None] - (np.arange(ky) + 0.5) / ky * y_step             # (rows, ky)
         cols = np.floor((xs - pyramid.origin[0]) / cell).astype(np.int64)
         rws = np.floor((ys - pyramid.origin[1]) / cell).astype(np.int64)
         col_ok = (cols >= 0) & (cols < codes.shape[1])
         row_ok = (rws >= 0) & (rws < codes.shape[0])
-        img = np.full((rows, width), OUTSIDE, dtype=np.uint8)
-        if col_ok.any() and row_ok.any():
-            img[np.ix_(row_ok, col_ok)] = codes[np.ix_(rws[row_ok], cols[col_ok])]
-        return img
+        samples = codes[np.clip(rws, 0, codes.shape[0] - 1)[:, :, None, None],
+                        np.clip(cols, 0, codes.shape[1] - 1)[None, None, :, :]]
+        inside = row_ok[:, :, None, None] & col_ok[None, None, :, :]
+        samples = np.where(inside, samples, -1).max(axis=(1, 3))             # (rows, width)
+        return np.where(samples < 0, OUTSIDE, samples).astype(np.uint8)
 
     @staticmethod
     def _plot_points(img, points, code, view, width, rows, y_scale) -> None:
