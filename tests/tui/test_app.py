@@ -176,3 +176,32 @@ def test_a_narrow_terminal_gives_the_map_the_whole_width_and_plots_toggle():
             assert not app.map_view.has_class("hidden")
 
     asyncio.run(scenario())
+
+
+def test_m_cycles_the_slam_modes_and_r_records_a_log(tmp_path):
+    from mbot_lab.logs.info import summarize
+
+    app, runner = make_app("--record-dir", str(tmp_path))
+
+    async def scenario():
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot, runner, 1.0)
+            await pilot.press("r", "w")
+            seen = []
+            for _ in range(4):
+                await pilot.press("m")
+                await settle(app, pilot, runner, 1.0)
+                seen.append(runner.snapshot.mode)
+                assert runner.snapshot.slam is not None
+            assert seen == ["localization", "mapping", "action", "slam"]
+            truth, slam = runner.snapshot.truth, runner.snapshot.slam
+            assert math.hypot(truth.x - slam.x, truth.y - slam.y) < 0.1
+            await pilot.press("r")
+            await settle(app, pilot, runner)
+
+    asyncio.run(scenario())
+    logs = list(tmp_path.glob("mbot-lab-*.log"))
+    assert len(logs) == 1
+    channels = summarize(logs[0]).channels
+    for name in ("LIDAR", "MBOT_ENCODERS", "ODOMETRY", "TRUE_POSE", "SLAM_POSE", "MBOT_MOTOR_COMMAND"):
+        assert channels[name].count > 0 and channels[name].bad_fingerprints == 0, name
