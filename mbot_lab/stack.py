@@ -30,7 +30,34 @@ from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
 TELEOP_PERIOD_US = 100_000        # teleop commands are repeated at 10 Hz (the Pico's watchdog is 1 s)
+#: The pose the motion controller follows: each odometry pose carried into the map frame by the
+#: last SLAM correction, so the controller gets the map-frame pose at the odometry's rate (25 Hz)
+#: rather than at the lidar's (5.5 Hz), which is too slow to end a rotation within tolerance.
+CONTROL_POSE = "CONTROL_POSE"
 MAX_TELEOP_V, MAX_TELEOP_W = 0.5, 2.5
+
+
+def sim_sensor_params():
+    """The SLAM sensor model for the simulator: the likelihood field, read bilinearly.
+
+    The report's endpoint model (the components' default, which tracks the W18 staff SLAM best)
+    scores log Σ_j score_j, nearly flat in heading (its log-likelihood changes by ~1 over
+    ±0.1 rad): where the worlds' walls fall on cell boundaries it lost ≈ 0.04 rad in each fast
+    turn in place (≈ 1.6 rad/s) and the map baked the error in — 0.26 m position RMSE over a
+    300 s drive through large-dungeon, 0.30 m max over 11 m of corridor
+    (tests/slam/test_slam_corridor.py), a corrupted map in exploration. The likelihood field's
+    sum of per-beam logs is sharp and, read between cell centres, sub-cell: 0.035 m RMSE on the
+    same drive, 0.042 m max on the corridor, and 0.003 m / 0.019 m on exploration's map, whose
+    cells are offset from the wall lattice (`mbot_lab.planning.explore_sim.blank_map`; there the
+    endpoint model does as well on the corridor, but the likelihood field does not depend on
+    where walls fall in their cells). On the W18 drive-square it is closer to the motion capture
+    (0.055 vs 0.060 m) but farther from the staff SLAM that the golden tests compare with, hence
+    a simulator default rather than the component's. It costs a few ms more per scan (the distance
+    transform after each map update, four reads per beam).
+    """
+    from mbot_lab.slam.sensor_model import SensorParams
+
+    return SensorParams(model="likelihood_field", interpolate=True)
 
 
 class _GuardedBus:
@@ -80,6 +107,8 @@ class Stack:
         start: known start pose (x, y, θ).
         truth_channel: the pose channel replayed as the estimate in mapping mode.
         odometry_channel: ODOMETRY (poses from the Pico) or MBOT_ENCODERS.
+        sensor, action: the SLAM sensor / action model parameters (None: the components'
+            defaults, tuned on the W18 logs; `sim_sensor_params()` is the simulator's).
     """
 
     MODES = ("slam", "localization", "mapping", "action")
@@ -87,8 +116,9 @@ class Stack:
     def __init__(self, bus: Bus, robot: RobotConfig, registry: Registry = REFERENCE, *,
                  mode: str = "slam", grid: OccupancyGrid | None = None, particles: int = 300,
                  seed: int = 0, start=(0.0, 0.0, 0.0), truth_channel: str = m.TRUE_POSE,
-                 odometry_channel: str = m.ODOMETRY, drive: bool = True):
+                 odometry_channel: str = m.ODOMETRY, drive: bool = True, sensor=None, action=None):
         self.bus, self.robot, self.registry = bus, robot, registry
+        self.sensor_params, self.action_params = sensor, action
         self.particles, self.seed, self.start = particles, seed, tuple(start)
         self.truth_channel, self.odometry_channel = truth_channel, odometry_channel
         self.known_map = grid
@@ -105,16 +135,25 @@ class Stack:
         self.slam = None
         self._mode = mode
         self._build_slam(mode, grid)
+        self._odometry: list[Pose2D] = []          # recent odometry, to find it at a SLAM utime
+        self._correction: tuple[Pose2D, Pose2D] | None = None   # (SLAM pose, odometry then)
         bus.subscribe(m.SLAM_POSE, self._on_pose)
         bus.subscribe(m.SLAM_MAP, self._on_map)
+        bus.subscribe(odometry_channel if odometry_channel != m.MBOT_ENCODERS else m.ODOMETRY,
+                      self._on_odometry)
         self.motion = None
         self.explorer = None
         if drive:
             from mbot_lab.control.motion_node import MotionControllerNode
 
             self._motion_bus = _GuardedBus(bus, lambda exc: self._node_failed("motion controller", exc))
+            motion = registry.load("control.motion")
+            # Below the wheels' slowest steady speed a turn in place does not move (report II.A.1:
+            # 0.065 m/s), so the slowest commanded turn is the one that moves both wheels.
+            turn = 2.0 * robot.min_wheel_speed / robot.wheelbase
+            params = motion.MotionParams(min_turn_rate=max(motion.MotionParams().min_turn_rate, turn))
             self.motion = MotionControllerNode(self._motion_bus, registry=registry,
-                                               pose_channel=m.SLAM_POSE)
+                                               pose_channel=CONTROL_POSE, params=params)
 
     # -- SLAM ------------------------------------------------------------------------------------
 
@@ -137,7 +176,7 @@ class Stack:
         start = self.start if self.pose is None else (self.pose.x, self.pose.y, self.pose.theta)
         config = SlamConfig(mode=mode, particles=self.particles, seed=self.seed,
                             pose_channel=self.truth_channel, odometry_channel=self.odometry_channel,
-                            start=start)
+                            start=start, sensor=self.sensor_params, action=self.action_params)
         self._slam_bus = _GuardedBus(self.bus, lambda exc: self._node_failed("SLAM", exc))
         node = SlamNode(config, self.robot, self.registry, grid=grid.copy() if grid is not None else None)
         process = node.process
@@ -164,6 +203,23 @@ class Stack:
 
     def _on_pose(self, pose: Pose2D) -> None:
         self.pose = pose
+        then = next((o for o in reversed(self._odometry) if o.utime <= pose.utime), None)
+        if then is not None:
+            self._correction = (pose, then)
+
+    def _on_odometry(self, odometry: Pose2D) -> None:
+        """Publish CONTROL_POSE = slam ⊕ (odometry_then⁻¹ ⊕ odometry_now)."""
+        self._odometry.append(odometry)
+        if len(self._odometry) > 100:   # 4 s at 25 Hz: far more than a scan period
+            del self._odometry[:50]
+        if self._correction is None:
+            return
+        slam, then = self._correction
+        c, s = math.cos(then.theta), math.sin(then.theta)
+        dx, dy = odometry.x - then.x, odometry.y - then.y
+        relative = Pose2D(c * dx + s * dy, -s * dx + c * dy, odometry.theta - then.theta,
+                          odometry.utime)
+        self.bus.publish(CONTROL_POSE, slam.compose(relative))
 
     def _on_map(self, grid: OccupancyGrid) -> None:
         self.latest_map = grid

@@ -24,8 +24,8 @@ TARGET_RETURN_M = 0.05
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", nargs="+", default=["small-dungeon"], help="worlds to explore")
     parser.add_argument("--seeds", nargs="+", type=int, default=[0], help="simulator seeds")
-    parser.add_argument("--time-limit", type=float, default=1800.0, metavar="S",
-                        help="simulated seconds per run (default 1800)")
+    parser.add_argument("--time-limit", type=float, default=6000.0, metavar="S",
+                        help="simulated seconds per run (default 6000; large-dungeon needs 3700–5300)")
     parser.add_argument("--mode", choices=("slam", "mapping"), default="slam",
                         help="slam: the particle filter's pose; mapping: the true pose")
     parser.add_argument("--particles", type=int, default=300)

@@ -6,7 +6,7 @@ and `mbot-lab replay` read.
     mbot-lab sim --world small-dungeon --task explore --seed 0 --json
 
 `--task explore` runs the full stack (SLAM, exploration, A*, motion controller) until exploration
-ends or the time limit (`--duration`, default 900 s): `mbot_lab.planning.explore_sim`.
+ends or the time limit (`--duration`, default 6000 s: large-dungeon takes 3700–5300 s): `mbot_lab.planning.explore_sim`.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="drive: the route or stand still (default); explore: the full stack "
                              "explores and returns home")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
-                        help="simulated seconds (default: 30; explore: the time limit, 900)")
+                        help="simulated seconds (default: 30; explore: the time limit, 6000)")
     parser.add_argument("--record", metavar="LOG", help="write every channel to this LCM log")
     parser.add_argument("--drive", choices=("route", "still"), default=None,
                         help="follow the world's route with the motion controller on odometry "
@@ -116,7 +116,7 @@ def _explore(args: argparse.Namespace) -> int:
     from mbot_lab.commands._options import registry_from_args
     from mbot_lab.planning.explore_sim import run_exploration
 
-    limit = 900.0 if args.duration is None else args.duration
+    limit = 6000.0 if args.duration is None else args.duration
     if limit <= 0:
         raise MbotLabError(f"--duration must be positive, got {args.duration}")
     result = run_exploration(args.world, seed=args.seed, time_limit_s=limit,

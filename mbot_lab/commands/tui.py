@@ -49,6 +49,7 @@ def build_session(args: argparse.Namespace):
     start = (0.0, 0.0, 0.0)
     odometry_channel = m.ODOMETRY
     truth = m.TRUE_POSE
+    sensor = None  # the SLAM sensor model's defaults (tuned on the course's logs)
     if args.replay:
         from mbot_lab.commands.replay import LOG_PREFIX, detect_preset
         from mbot_lab.config import load_robot_config
@@ -84,12 +85,16 @@ def build_session(args: argparse.Namespace):
         start = (pose.x, pose.y, pose.theta)
         mode = args.mode or "slam"
         if grid is None:  # an unknown map over the whole world (the dungeons exceed 10 m)
-            x0, y0, x1, y1 = source.world.bounds
-            grid = OccupancyGrid.empty(x1 - x0 + 2, y1 - y0 + 2, 0.05, origin=(x0 - 1, y0 - 1))
+            from mbot_lab.planning.explore_sim import blank_map
+
+            grid = blank_map(source.world)
+        from mbot_lab.stack import sim_sensor_params
+
+        sensor = sim_sensor_params()
     source.attach(bus)
     stack = Stack(bus, robot, registry, mode=mode, grid=grid, particles=args.particles,
                   seed=args.seed, start=start, truth_channel=truth,
-                  odometry_channel=odometry_channel, drive=not args.replay)
+                  odometry_channel=odometry_channel, drive=not args.replay, sensor=sensor)
     runner = StackRunner(source, stack, bus, robot, speed=args.speed, record_dir=args.record_dir,
                          students=tuple(sorted(registry.student)), truth_channel=truth)
     return runner

@@ -3,11 +3,15 @@
 For each waypoint (x_g, y_g, θ_g) of a path, with the robot at (x, y, θ):
 
 1. ROTATE to face the waypoint:  α = atan2(y_g − y, x_g − x),  ω = sat(k_ω·wrap(α − θ)), v = 0,
-   until |wrap(α − θ)| < heading_tolerance (skipped when the waypoint is within position_tolerance);
+   until |wrap(α − θ)| < heading_tolerance, or the error changed sign within 3·heading_tolerance
+   (the robot turned through the heading: with the wheels' minimum turn rate and a noisy SLAM
+   pose it would otherwise dither about it); skipped when the waypoint is within
+   position_tolerance;
 2. TRANSLATE to it: with d the distance left along the segment from the point where the translation
    began, v = sat(k_v·d) (never below min_speed, ramped by max_accel), and a heading correction
    ω = sat(k_h·wrap(α − θ)), until d < position_tolerance or the robot has passed the waypoint;
-3. ROTATE to the waypoint's heading:  ω = sat(k_ω·wrap(θ_g − θ)) until within heading_tolerance.
+3. ROTATE to the waypoint's heading:  ω = sat(k_ω·wrap(θ_g − θ)) until within heading_tolerance
+   (or turned through it, as in 1).
 
 `sat` clips to the limits and lifts non-zero turn rates to min_turn_rate, where the wheels leave
 their dead band. The controller runs on whatever pose it is fed (odometry, or the SLAM pose).
@@ -62,6 +66,7 @@ class MotionController:
         self._segment_start: np.ndarray | None = None
         self._v = 0.0
         self._utime: int | None = None
+        self._last_error: float | None = None   # heading error of the previous rotation tick
 
     @property
     def done(self) -> bool:
@@ -75,6 +80,7 @@ class MotionController:
         self.state = self.ROTATE_TO_GOAL if len(self.path) else self.IDLE
         self._segment_start = None
         self._v = 0.0
+        self._last_error = None
 
     def update(self, pose: Pose2D) -> tuple[float, float]:
         """The body velocity command (v [m/s], ω [rad/s]) for the robot at `pose`."""
@@ -93,7 +99,7 @@ class MotionController:
                     self.state = self.ROTATE_TO_HEADING
                     continue
                 error = wrap_angle(math.atan2(dy, dx) - pose.theta)
-                if abs(error) < p.heading_tolerance:
+                if self._aligned(error):
                     self.state = self.TRANSLATE
                     self._segment_start = np.array([pose.x, pose.y])
                     continue
@@ -116,12 +122,24 @@ class MotionController:
                 return self._v, w
             # ROTATE_TO_HEADING
             error = wrap_angle(goal[2] - pose.theta)
-            if abs(error) < p.heading_tolerance:
+            if self._aligned(error):
                 self.index += 1
                 self.state = self.ROTATE_TO_GOAL if self.index < len(self.path) else self.IDLE
                 continue
             return 0.0, self._turn(p.k_turn * error)
         return 0.0, 0.0
+
+    def _aligned(self, error: float) -> bool:
+        """Within heading_tolerance, or turned through zero error since the last tick."""
+        tolerance = self.params.heading_tolerance
+        last, self._last_error = self._last_error, error
+        if abs(error) < tolerance:
+            self._last_error = None
+            return True
+        crossed = last is not None and last * error < 0 and abs(error) < 3 * tolerance
+        if crossed:
+            self._last_error = None
+        return crossed
 
     def _turn(self, w: float) -> float:
         p = self.params

@@ -81,15 +81,22 @@ def build_field(grid: OccupancyGrid, params: SensorParams = SensorParams()) -> S
     """The per-cell score table of the chosen model for `grid` (compute once per map update)."""
     occupied = grid.cells > params.occupied_threshold
     if params.model == "likelihood_field":
-        if occupied.any():
+        distance = np.full(occupied.shape, params.max_distance)
+        rows, cols = np.nonzero(occupied.any(axis=1))[0], np.nonzero(occupied.any(axis=0))[0]
+        if rows.size:
+            # Only the occupied cells' bounding box, padded past max_distance, needs transforms
+            # (exact there: every occupied cell, and a free ring round them, is inside); the rest
+            # is capped anyway. A map that is still being explored is mostly unknown.
+            pad = int(np.ceil(params.max_distance / grid.meters_per_cell)) + 1
+            r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, occupied.shape[0])
+            c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, occupied.shape[1])
+            box = occupied[r0:r1, c0:c1]
             # outside obstacles: distance to the nearest occupied cell; inside a thick wall:
             # depth below its surface (a beam stops at the surface, so deep cells score badly too)
-            outside_d = distance_transform_edt(~occupied)
-            depth = distance_transform_edt(occupied) - 1.0
-            distance = np.where(occupied, depth, outside_d) * grid.meters_per_cell
-        else:
-            distance = np.full(occupied.shape, np.inf)
-        distance = np.minimum(distance, params.max_distance)
+            outside_d = distance_transform_edt(~box)
+            depth = distance_transform_edt(box) - 1.0
+            distance[r0:r1, c0:c1] = np.minimum(np.where(box, depth, outside_d) * grid.meters_per_cell,
+                                                params.max_distance)
         score = np.log(params.z_hit * np.exp(-0.5 * (distance / params.sigma) ** 2) + params.z_rand)
         outside = np.log(params.z_hit * np.exp(-0.5 * (params.max_distance / params.sigma) ** 2)
                          + params.z_rand)

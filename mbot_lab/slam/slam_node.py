@@ -219,6 +219,31 @@ class SlamNode:
                                         angle_sign=lidar.angle_sign, min_range=lidar.min_range,
                                         max_range=lidar.max_range, period_us=period)
 
+    def _first_beams(self, scan, odometry, pose):
+        """The first scan's beams: there is no previous scan pose, so the motion during the
+        revolution comes from the odometry (or pose channel) at its start, carried onto `pose`
+        (pose ⊕ odometry_end⁻¹ ⊕ odometry_start). A robot that is already turning when the first
+        scan arrives would otherwise seed the map with a smeared, rotated first scan, and every
+        later estimate inherits that heading error (the map is built from them)."""
+        period = 1.0e6 / self.robot.lidar.rate_hz
+        source = self.poses_in if self.config.mode == "mapping" else self.odometry
+        begin = int(scan.utime - period)
+        if source.last_utime is None:
+            return self._beams(scan, None, pose, pose)
+        # (before the first odometry sample, the first sample: the robot starts at rest)
+        start_odometry = source.at(max(begin, source.utimes[0]))
+        if start_odometry is None:
+            return self._beams(scan, None, pose, pose)
+        x0, y0, t0 = (float(v) for v in odometry)
+        dx, dy = float(start_odometry[0]) - x0, float(start_odometry[1]) - y0
+        c, s = np.cos(t0), np.sin(t0)
+        relative = Pose2D(c * dx + s * dy, -s * dx + c * dy, float(start_odometry[2]) - t0)
+        start_pose = Pose2D.from_array(pose).compose(relative).as_array()
+        return self.mapping.moving_scan(scan, start_pose, begin, pose,
+                                        angle_sign=self.robot.lidar.angle_sign,
+                                        min_range=self.robot.lidar.min_range,
+                                        max_range=self.robot.lidar.max_range, period_us=period)
+
     def _score_field(self):
         if self._field_version != self._map_version or self._field is None:
             self._field = self.sensor_model.build_field(self.grid, self.filter.sensor_params)
@@ -270,7 +295,7 @@ class SlamNode:
                                                    self._score_field() if endpoints is not None else None))
         if mode != "localization":
             if prev is None:
-                beams = self._beams(scan, None, pose, pose)
+                beams = self._first_beams(scan, odometry, pose)
             else:
                 beams = self._beams(scan, prev[0], prev[2], pose)
             self.mapping.update_map(self.grid, beams, self.mapping_params)
