@@ -247,14 +247,12 @@ class Stack:
 
     def set_goal(self, x: float, y: float) -> bool:
         """Plan with A* from the SLAM pose to (x, y) on the current map and drive there."""
-        from mbot_lab.planning.astar import PlannerParams, plan
-
         pose, grid = self.pose, self.latest_map
         if pose is None or grid is None:
             self.on_event("no path: there is no SLAM pose or map yet", "warning")
             return False
         planner = self.registry.load("planning.astar")
-        params = PlannerParams(robot_radius=self.robot.robot_radius)
+        params = planner.PlannerParams(robot_radius=self.robot.robot_radius)
         result = planner.plan(grid, (pose.x, pose.y), (x, y), params)
         if not result.ok:
             self.on_event(f"no path to ({x:.2f}, {y:.2f}): {result.message}", "warning")

@@ -200,7 +200,6 @@ class MapRenderer:
         glyphs = self.glyphs(scene, view, width, height)
         if self.ascii:
             keys = img.astype(np.int32)
-            lines_chars = None
         else:
             keys = img[0::2].astype(np.int32) * 16 + img[1::2]
         by_line: dict[int, list[tuple[int, str, str]]] = {}

@@ -22,7 +22,7 @@ import numpy as np
 
 from mbot_lab import messages as m
 from mbot_lab.errors import MbotLabError
-from mbot_lab.geometry import Pose2D, wrap_angle
+from mbot_lab.geometry import Pose2D
 from mbot_lab.logs import codec
 from mbot_lab.logs.eventlog import LogWriter
 

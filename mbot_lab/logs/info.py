@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -55,7 +54,6 @@ def summarize(path: str | Path) -> LogSummary:
     """Read a whole log; rates use the log's event timestamps (one clock for every channel)."""
     summary = LogSummary(Path(path))
     damage: list[str] = []
-    types: dict[str, str | None] = {}
     for event in read_events(path, on_damage=damage.append):
         if summary.events == 0:
             summary.first_timestamp = event.timestamp

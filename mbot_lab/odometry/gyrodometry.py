@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from mbot_lab.config import RobotConfig
-from mbot_lab.geometry import Pose2D, wrap_angle
+from mbot_lab.geometry import Pose2D
 from mbot_lab.messages import Encoders, Imu
-from mbot_lab.odometry.odometry import wheel_distances
+from mbot_lab.odometry.odometry import Odometry, odometry_step, wheel_distances
 
 __all__ = ["DEFAULT_THRESHOLD", "fuse_heading", "gyrodometry_step", "Gyrodometry"]
 
@@ -49,20 +49,19 @@ def fuse_heading(delta_theta_odo, delta_theta_gyro, threshold: float = DEFAULT_T
 
 def gyrodometry_step(pose, delta_s_left, delta_s_right, delta_theta_gyro, wheelbase: float,
                      threshold: float = DEFAULT_THRESHOLD) -> np.ndarray:
-    """Advance (3,) or (N, 3) pose(s) by wheel arcs [m] and a gyro heading change [rad]."""
-    pose = np.asarray(pose, dtype=float)
-    delta_theta_odo = (np.asarray(delta_s_right) - np.asarray(delta_s_left)) / wheelbase
-    delta_theta = fuse_heading(delta_theta_odo, delta_theta_gyro, threshold)
-    delta_d = 0.5 * (np.asarray(delta_s_right) + np.asarray(delta_s_left))
-    heading = pose[..., 2] + 0.5 * np.asarray(delta_theta)
-    out = np.empty_like(pose)
-    out[..., 0] = pose[..., 0] + delta_d * np.cos(heading)
-    out[..., 1] = pose[..., 1] + delta_d * np.sin(heading)
-    out[..., 2] = wrap_angle(pose[..., 2] + delta_theta)
-    return out
+    """Advance (3,) or (N, 3) pose(s) by wheel arcs [m] and a gyro heading change [rad].
+
+    Eqs. 4–7 with the fused Δθ: the arcs are replaced by the pair with the same Δd whose
+    difference gives the fused Δθ, Δd ∓ Δθ·b/2, and integrated by `odometry_step`.
+    """
+    delta_s_left, delta_s_right = np.asarray(delta_s_left, float), np.asarray(delta_s_right, float)
+    delta_theta = fuse_heading((delta_s_right - delta_s_left) / wheelbase, delta_theta_gyro, threshold)
+    delta_d = 0.5 * (delta_s_right + delta_s_left)
+    half_turn = 0.5 * np.asarray(delta_theta) * wheelbase
+    return odometry_step(pose, delta_d - half_turn, delta_d + half_turn, wheelbase)
 
 
-class Gyrodometry:
+class Gyrodometry(Odometry):
     """Dead reckoning from MBOT_ENCODERS with the heading fused with MBOT_IMU (Algorithm 1).
 
     Feed every IMU message to `add_imu` and every encoder message to `update`; the gyro rate is
@@ -76,25 +75,16 @@ class Gyrodometry:
 
     def __init__(self, robot: RobotConfig, threshold: float = DEFAULT_THRESHOLD,
                  pose: Pose2D | None = None):
-        self.robot = robot
+        super().__init__(robot, pose)
         self.threshold = threshold
-        self._start = pose or Pose2D(0.0, 0.0, 0.0)
-        self._xyt = self._start.as_array()
-        self._last: tuple[int, int] | None = None
-        self._utime = self._start.utime
         self._gyro_delta = 0.0
         self._imu_utime: int | None = None
         self._imu_rate = 0.0
         self.gyro_used = 0
         """How many updates took the gyro's heading change."""
 
-    @property
-    def pose(self) -> Pose2D:
-        return Pose2D.from_array(self._xyt, self._utime)
-
     def reset(self, pose: Pose2D | None = None) -> None:
-        self._xyt = (pose or self._start).as_array()
-        self._last = None
+        super().reset(pose)
         self._gyro_delta = 0.0
 
     def add_imu(self, imu: Imu) -> None:

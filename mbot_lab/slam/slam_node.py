@@ -25,7 +25,7 @@ Components come from a `mbot_lab.components.Registry` (default: the reference im
 from __future__ import annotations
 
 import bisect
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np

@@ -56,7 +56,7 @@ def load_events(path: str | Path, *, channels: Iterable[str] | None = None,
             continue
         try:
             message = codec.decode(event.channel, event.data, gyro_units=gyro_units)
-        except (codec.FingerprintMismatch, ValueError, IndexError, EOFError) as exc:  # damaged payload
+        except (codec.FingerprintMismatch, ValueError, IndexError, EOFError):  # damaged payload
             bad[event.channel] = bad.get(event.channel, 0) + 1
             continue
         if message is None:

@@ -1,7 +1,5 @@
 """The particle filter: estimate (eqs. 15–17), degenerate weights, initialisation, localization."""
 
-import warnings
-
 import numpy as np
 import pytest
 
