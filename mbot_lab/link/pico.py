@@ -26,7 +26,7 @@ from typing import Callable
 import serial
 
 from mbot_lab.config import RobotConfig
-from mbot_lab.link.ports import LinkLost, SerialPortError, find_pico_port, open_port
+from mbot_lab.link.ports import LinkLost, Reconnect, SerialPortError, find_pico_port, open_port
 from mbot_lab.link.topics import MessageDecoder, Topic, WireMessage, encode_message, table
 
 
@@ -57,8 +57,7 @@ class PicoLink:
         self.robot = robot or RobotConfig()
         self.baudrate = baudrate
         self.timesync_period = timesync_period
-        self.reconnect_interval = reconnect_interval
-        self.reconnect_timeout = reconnect_timeout
+        self.reconnection = Reconnect(reconnect_interval, reconnect_timeout)
         self.clock = clock
         self.opener = opener
         self.reconnect = reconnect
@@ -68,8 +67,6 @@ class PicoLink:
         self.path: str | None = None
         self._port: serial.SerialBase | None = None
         self._next_timesync = 0.0
-        self._lost_at: float | None = None
-        self._next_attempt = 0.0
         self._closing = False
         self.timesync_enabled = True
         """Tests (and a user who wants the firmware watchdog to trip) can stop TIMESYNC."""
@@ -85,7 +82,7 @@ class PicoLink:
                                opener=self.opener)
         self.path = path
         self.decoder.reset()
-        self._lost_at = None
+        self.reconnection.recovered()
         self._write_stop()
         self._next_timesync = 0.0
         self._maybe_timesync()
@@ -107,7 +104,7 @@ class PicoLink:
                 self._close_port()
         finally:
             self._closing = False
-        self._lost_at = None
+        self.reconnection.recovered()
 
     def __enter__(self) -> "PicoLink":
         return self
@@ -129,7 +126,7 @@ class PicoLink:
             self._try_reconnect()
             if self._port is None:
                 if timeout:
-                    time.sleep(min(timeout, self.reconnect_interval))
+                    time.sleep(min(timeout, self.reconnection.interval))
                 return []
         self._maybe_timesync()
         if self._port is None:
@@ -249,34 +246,26 @@ class PicoLink:
         if not self.reconnect:
             warnings.warn(f"lost the Pico on {self.path} ({_short(exc)})", stacklevel=3)
             return
-        self._lost_at = time.monotonic()
-        self._next_attempt = self._lost_at + self.reconnect_interval
+        self.reconnection.lost(time.monotonic())
         warnings.warn(f"lost the Pico on {self.path} ({_short(exc)}); the firmware stops the "
                       "motors within 1 s; reopening the port", stacklevel=3)
 
     def _try_reconnect(self) -> None:
-        if self._lost_at is None:
-            return
         now = time.monotonic()
-        if now < self._next_attempt:
-            self._check_timeout(now)
-            return
-        self._next_attempt = now + self.reconnect_interval
-        try:
-            self.open()
-        except SerialPortError:
-            self._check_timeout(now)
-            return
-        self.stats["reconnects"] += 1
-        warnings.warn(f"reconnected to the Pico on {self.path}; motors commanded to stop",
-                      stacklevel=3)
-
-    def _check_timeout(self, now: float) -> None:
-        if (self.reconnect_timeout is not None and self._lost_at is not None
-                and now - self._lost_at > self.reconnect_timeout):
-            lost, self._lost_at = self._lost_at, None
+        if self.reconnection.due(now):
+            try:
+                self.open()
+            except SerialPortError:
+                pass
+            else:
+                self.stats["reconnects"] += 1
+                warnings.warn(f"reconnected to the Pico on {self.path}; motors commanded to stop",
+                              stacklevel=3)
+                return
+        gone = self.reconnection.expired(now)
+        if gone is not None:
             raise LinkLost(f"the Pico on {self.path} went away (cable pulled or Pico reset?) and "
-                           f"did not come back within {now - lost:.0f} s")
+                           f"did not come back within {gone:.0f} s")
 
 
 def _short(exc: BaseException) -> str:

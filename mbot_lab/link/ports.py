@@ -45,6 +45,44 @@ class LinkLost(SerialPortError):
     """The device went away (cable pulled) and did not come back."""
 
 
+class Reconnect:
+    """When to try again to open a port that went away, and when to give up — the one policy of
+    the Pico link and the lidar driver.
+
+    Args:
+        interval: [s] between attempts.
+        timeout: [s] after which the loss is final (None: retry for ever).
+    """
+
+    def __init__(self, interval: float, timeout: float | None):
+        self.interval = interval
+        self.timeout = timeout
+        self.lost_at: float | None = None
+        """monotonic time the port went away, None while it is open."""
+        self._next_attempt = 0.0
+
+    def lost(self, now: float) -> None:
+        self.lost_at = now
+        self._next_attempt = now + self.interval
+
+    def recovered(self) -> None:
+        self.lost_at = None
+
+    def due(self, now: float) -> bool:
+        """True, and the next attempt scheduled, when a lost port should be tried again now."""
+        if self.lost_at is None or now < self._next_attempt:
+            return False
+        self._next_attempt = now + self.interval
+        return True
+
+    def expired(self, now: float) -> float | None:
+        """Seconds since the loss once the timeout has passed (the loss is then forgotten)."""
+        if self.timeout is None or self.lost_at is None or now - self.lost_at <= self.timeout:
+            return None
+        lost, self.lost_at = self.lost_at, None
+        return now - lost
+
+
 def find_pico_port(*, udev_name: str = PICO_UDEV_NAME,
                    comports: Callable[[], Iterable] = list_ports.comports,
                    exists: Callable[[str], bool] = os.path.exists) -> str:

@@ -38,7 +38,7 @@ from typing import Callable
 import numpy as np
 import serial
 
-from mbot_lab.link.ports import LinkLost, SerialPortError, find_lidar_port, open_port
+from mbot_lab.link.ports import LinkLost, Reconnect, SerialPortError, find_lidar_port, open_port
 from mbot_lab.messages import LidarScan
 
 SYNC = 0xA5
@@ -198,8 +198,7 @@ class RplidarDriver:
         self.descriptor_timeout = descriptor_timeout
         self.data_timeout = data_timeout
         self.max_restarts = max_restarts
-        self.reconnect_interval = reconnect_interval
-        self.reconnect_timeout = reconnect_timeout
+        self.reconnection = Reconnect(reconnect_interval, reconnect_timeout)
         self.clock = clock
         self.opener = opener
         self.parser = NodeParser()
@@ -212,8 +211,6 @@ class RplidarDriver:
         self._desc = bytearray()
         self._deadline = 0.0
         self._restarts_in_row = 0
-        self._lost_at: float | None = None
-        self._next_attempt = 0.0
 
     @property
     def errors(self) -> Counter:
@@ -240,7 +237,6 @@ class RplidarDriver:
         self._port = open_port(path, baudrate=self.baudrate, what="lidar serial port",
                                opener=self.opener)
         self.path = path
-        self._lost_at = None
         try:
             self._motor(True)
             self._restart_scan(count=False)
@@ -248,6 +244,7 @@ class RplidarDriver:
             self.stop()
             raise SerialPortError(f"cannot start the RPLidar on {path}: "
                                   f"{str(exc).splitlines()[0]}") from None
+        self.reconnection.recovered()
 
     def stop(self) -> None:
         """Stop the scan and the motor, release the port."""
@@ -368,26 +365,21 @@ class RplidarDriver:
         self._port = None
         self._state = "idle"
         self.stats["disconnects"] += 1
-        self._lost_at = time.monotonic()
-        self._next_attempt = self._lost_at + self.reconnect_interval
+        self.reconnection.lost(time.monotonic())
         warnings.warn(f"lost the RPLidar on {self.path} ({str(exc).splitlines()[0]}); reopening "
                       "the port", stacklevel=3)
 
     def _try_reconnect(self) -> None:
-        if self._lost_at is None:
-            return
         now = time.monotonic()
-        if now >= self._next_attempt:
-            self._next_attempt = now + self.reconnect_interval
-            lost = self._lost_at
+        if self.reconnection.due(now):
             try:
                 self.start()
+            except SerialPortError:
+                pass
+            else:
                 self.stats["reconnects"] += 1
                 return
-            except SerialPortError:
-                self._lost_at = lost
-        if (self.reconnect_timeout is not None and self._lost_at is not None
-                and now - self._lost_at > self.reconnect_timeout):
-            self._lost_at = None
+        gone = self.reconnection.expired(now)
+        if gone is not None:
             raise LinkLost(f"the RPLidar on {self.path} went away (cable pulled?) and did not "
-                           f"come back within {self.reconnect_timeout:.0f} s")
+                           f"come back within {gone:.0f} s")
