@@ -20,7 +20,9 @@ revolution, range = distance/1000 m, θ = 2π − sensor angle (the sensor turns
 counter-clockwise, so `LidarConfig.angle_sign` = +1), beams re-ordered so θ ascends, quality as
 intensity, utime = the time the revolution was complete. Unlike the course's driver, which stamps
 every beam with the same time, the beam times are spread evenly over the revolution, in the order
-the sensor measured them, so a moving-scan correction can use them.
+the sensor measured them, so a moving-scan correction can use them. The revolution's duration is
+a running mean of the arrival intervals of its start bits: bytes reach the host in USB bursts, so
+one interval alone can be far from the sensor's period.
 
 A descriptor that does not start with ``A5 5A`` (what an A1 sends after an unclean stop: the
 previous scan's nodes are still in flight) makes the driver stop, flush and restart the scan.
@@ -127,6 +129,7 @@ class ScanAssembler:
         self._t_start: int | None = None
         self._last_count = 0
         self._last_angle = 0.0
+        self._period_us: float | None = None
 
     def add(self, nodes, now_us: int) -> list[LidarScan]:
         """Add parsed nodes received at `now_us`; the scans of the revolutions they completed.
@@ -161,13 +164,17 @@ class ScanAssembler:
         self._t_start = None
         self._last_count = 0
         self._last_angle = 0.0
+        self._period_us = None
 
     def _pack(self, now_us: int) -> LidarScan:
         nodes = np.asarray(self._nodes, dtype=float)
         quality, angle_deg, dist_mm = nodes[:, 0], nodes[:, 1], nodes[:, 2]
         t0 = self._t_start if self._t_start is not None else now_us
-        span = max(now_us - t0, 0)
-        times = t0 + (np.arange(len(nodes)) * span // max(len(nodes), 1)).astype(np.int64)
+        interval = max(now_us - t0, 0)
+        self._period_us = interval if self._period_us is None else 0.8 * self._period_us + 0.2 * interval
+        span = int(self._period_us)
+        start = now_us - span  # the beams end when the revolution is complete
+        times = start + (np.arange(len(nodes)) * span // max(len(nodes), 1)).astype(np.int64)
         thetas = np.mod(2.0 * math.pi - np.radians(angle_deg), 2.0 * math.pi)
         order = np.argsort(thetas, kind="stable")
         return LidarScan(utime=int(now_us), ranges=(dist_mm / 1000.0)[order],
