@@ -19,13 +19,13 @@ import importlib.util
 import inspect
 import pkgutil
 import sys
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 from typing import Any, Iterable
 
 import assignments
+from mbot_lab.config import read_toml
 from mbot_lab.errors import ComponentError, ConfigError, StubNotImplemented
 
 ASSIGNMENTS_DIR = Path(assignments.__file__).resolve().parent
@@ -132,10 +132,7 @@ def _check_name(name: str) -> None:
 
 
 def _read_project_file(path: Path) -> tuple[dict[str, str], str | None]:
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "project file")
     table = data.get("components", {})
     for name, value in table.items():
         _check_name(name)

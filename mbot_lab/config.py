@@ -105,17 +105,27 @@ def preset(name: str) -> RobotConfig:
                           f"{', '.join(sorted(PRESETS))}") from None
 
 
+def read_toml(path: str | Path, what: str, missing: str = "") -> dict:
+    """A TOML file as a dict; a missing or malformed file is a ConfigError naming it.
+
+    Args:
+        what: what the file is, for the sentence ("robot config file").
+        missing: a hint added when the file does not exist.
+    """
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {what}{missing}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+
+
 def load_robot_config(path: str | Path | None = None, *, preset_name: str | None = None) -> RobotConfig:
     """A RobotConfig from a TOML file (keys override its `preset`, default mbot-classic)."""
     if path is None:
         return preset(preset_name or DEFAULT_PRESET)
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such robot config file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "robot config file")
     return robot_config_from_dict(data, source=str(path), preset_name=preset_name)
 
 

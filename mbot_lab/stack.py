@@ -48,7 +48,7 @@ def sim_sensor_params():
     (tests/slam/test_slam_corridor.py), a corrupted map in exploration. The likelihood field's
     sum of per-beam logs is sharp and, read between cell centres, sub-cell: 0.035 m RMSE on the
     same drive, 0.042 m max on the corridor, and 0.003 m / 0.019 m on exploration's map, whose
-    cells are offset from the wall lattice (`mbot_lab.planning.explore_sim.blank_map`; there the
+    cells are offset from the wall lattice (`mbot_lab.sim.worlds.World.unknown_map`; there the
     endpoint model does as well on the corridor, but the likelihood field does not depend on
     where walls fall in their cells). On the W18 drive-square it is closer to the motion capture
     (0.055 vs 0.060 m) but farther from the staff SLAM that the golden tests compare with, hence

@@ -85,9 +85,7 @@ def build_session(args: argparse.Namespace):
         start = (pose.x, pose.y, pose.theta)
         mode = args.mode or "slam"
         if grid is None:  # an unknown map over the whole world (the dungeons exceed 10 m)
-            from mbot_lab.planning.explore_sim import blank_map
-
-            grid = blank_map(source.world)
+            grid = source.world.unknown_map()
         from mbot_lab.stack import sim_sensor_params
 
         sensor = sim_sensor_params()

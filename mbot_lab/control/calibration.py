@@ -22,12 +22,12 @@ Calibration files are TOML::
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
+from mbot_lab.config import read_toml
 from mbot_lab.errors import ConfigError
 
 __all__ = ["LinearFit", "Calibration", "fit_line", "fit_calibration", "save_calibration",
@@ -120,12 +120,7 @@ def save_calibration(path: str | Path, calibration: Calibration) -> None:
 def load_calibration(path: str | Path) -> Calibration:
     """Read a calibration file; a missing or malformed file is a ConfigError naming it."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such calibration file (run `mbot-lab calibrate`)") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not a valid calibration file ({exc})") from None
+    data = read_toml(path, "calibration file", " (run `mbot-lab calibrate`)")
     lines = {}
     for side in ("left", "right"):
         for direction in ("forward", "backward"):

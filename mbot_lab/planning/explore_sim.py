@@ -9,8 +9,8 @@ occupied count against it), ``return_error_m``
 ``wall_s``, ``distance_m`` (driven, from TRUE_POSE), the explorer's final state and reason.
 
 SLAM runs on the simulator's settings: the sensor model of `mbot_lab.stack.sim_sensor_params`
-(the likelihood field, read bilinearly) on `blank_map` (offset half a cell from the worlds' wall
-lattice). Both are why the return error holds with the particle filter's pose, not only with
+(the likelihood field, read bilinearly) on `World.unknown_map` (offset half a cell from the
+worlds' wall lattice). Both are why the return error holds with the particle filter's pose, not only with
 the true one (see their docstrings for the figures).
 """
 
@@ -23,28 +23,8 @@ import numpy as np
 
 from mbot_lab import messages as m
 from mbot_lab.bus import Bus
-from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
-__all__ = ["blank_map", "run_exploration"]
-
-
-def blank_map(world, meters_per_cell: float = 0.05, margin: float = 1.0) -> OccupancyGrid:
-    """An unknown map over the world's bounds plus `margin` [m] (the SLAM node's default is a
-    10 m square around the origin, smaller than large-dungeon), its cells offset by half a cell
-    from the world's lattice.
-
-    The worlds are drawn on a 0.1 m lattice, so a map aligned with the world puts every wall face
-    exactly on a cell boundary: each beam's endpoint then falls on either side at random, the
-    wall's two cells fight over hits and grazing misses, and the scan match is off by up to half
-    a cell, differently at every wall (position RMSE 0.035 m against 0.003 m over a 300 s drive
-    through large-dungeon, the likelihood field read bilinearly) — a bias that goes straight into
-    the return error. A real building is not aligned with the robot's map; the half-cell offset
-    removes this artefact of the drawn worlds rather than the SLAM's accuracy.
-    """
-    x0, y0, x1, y1 = world.bounds
-    half = 0.5 * meters_per_cell
-    return OccupancyGrid.empty(x1 - x0 + 2 * margin, y1 - y0 + 2 * margin, meters_per_cell,
-                               origin=(x0 - margin + half, y0 - margin + half))
+__all__ = ["run_exploration"]
 
 
 def run_exploration(world: str = "small-dungeon", seed: int = 0, time_limit_s: float = 900.0,
@@ -61,7 +41,7 @@ def run_exploration(world: str = "small-dungeon", seed: int = 0, time_limit_s: f
     sim.attach(bus)
     start = sim.start_pose
     stack = Stack(bus, sim.robot, registry, mode=mode, particles=particles, seed=seed,
-                  start=(start.x, start.y, start.theta), grid=blank_map(sim.world, meters_per_cell),
+                  start=(start.x, start.y, start.theta), grid=sim.world.unknown_map(meters_per_cell),
                   sensor=sim_sensor_params())
     driven = {"d": 0.0, "last": None}
 

@@ -114,6 +114,24 @@ class World:
         cells = np.where(walls, WALL_LOGODDS, FREE_LOGODDS).astype(np.int8)
         return OccupancyGrid(cells, self.origin_x, self.origin_y, res, 0)
 
+    def unknown_map(self, meters_per_cell: float = 0.05, margin: float = 1.0) -> OccupancyGrid:
+        """An unknown map over the world's bounds plus `margin` [m] (the SLAM node's default is a
+        10 m square around the origin, smaller than large-dungeon), its cells offset by half a cell
+        from the world's lattice.
+
+        The worlds are drawn on a 0.1 m lattice, so a map aligned with the world puts every wall face
+        exactly on a cell boundary: each beam's endpoint then falls on either side at random, the
+        wall's two cells fight over hits and grazing misses, and the scan match is off by up to half
+        a cell, differently at every wall (position RMSE 0.035 m against 0.003 m over a 300 s drive
+        through large-dungeon, the likelihood field read bilinearly) — a bias that goes straight into
+        the return error. A real building is not aligned with the robot's map; the half-cell offset
+        removes this artefact of the drawn worlds rather than the SLAM's accuracy.
+        """
+        x0, y0, x1, y1 = self.bounds
+        half = 0.5 * meters_per_cell
+        return OccupancyGrid.empty(x1 - x0 + 2 * margin, y1 - y0 + 2 * margin, meters_per_cell,
+                                   origin=(x0 - margin + half, y0 - margin + half))
+
     def is_wall(self, x, y):
         """True where (x, y) [m] (arrays broadcast) is in a wall cell or outside the world."""
         cx = np.floor((np.asarray(x) - self.origin_x) / self.cell).astype(int)

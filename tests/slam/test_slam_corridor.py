@@ -4,7 +4,7 @@
 The drive starts with a fast turn in place (≈ 1.6 rad/s). The worlds' walls lie on a 0.1 m
 lattice; on a map aligned with it every wall face is a cell boundary, where the report's endpoint
 model (log-likelihood nearly flat in θ) drifted 0.30 m on this drive and the map was corrupted.
-With exploration's map (`explore_sim.blank_map`, offset half a cell from the lattice) and the
+With exploration's map (`World.unknown_map`, offset half a cell from the lattice) and the
 simulator's sensor model (`stack.sim_sensor_params`: the likelihood field read bilinearly), SLAM
 stays within 2 cm of the truth; on the aligned map the likelihood field still holds 4 cm.
 """
@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from mbot_lab import messages as m
-from mbot_lab.planning.explore_sim import blank_map
 from mbot_lab.sim.routes import _make_sim, route_path, to_start_frame
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.slam_node import SlamConfig, SlamNode
@@ -56,7 +55,7 @@ def _drive(seed, sensor, make_map, duration_s=75.0):
 
 
 @pytest.mark.parametrize("make_map, max_error, rms_error", [
-    (blank_map, 0.03, 0.01),        # measured 0.019 / 0.005 m
+    (lambda world: world.unknown_map(), 0.03, 0.01),        # measured 0.019 / 0.005 m
     (_aligned_map, 0.07, 0.05),     # measured 0.042 / 0.032 m (the endpoint model: 0.30 / 0.22 m)
 ], ids=["exploration-map", "aligned-map"])
 def test_slam_holds_the_corridors(make_map, max_error, rms_error):
