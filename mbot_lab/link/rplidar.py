@@ -264,14 +264,18 @@ class RplidarDriver:
                 self._port.flush()
             except (serial.SerialException, OSError):
                 pass
+        self._release_port()
+
+    close = stop
+
+    def _release_port(self) -> None:
+        if self._port is not None:
             try:
                 self._port.close()
-            except Exception:
+            except Exception:  # the device may already be gone
                 pass
         self._port = None
         self._state = "idle"
-
-    close = stop
 
     def __enter__(self) -> "RplidarDriver":
         self.start()
@@ -365,12 +369,7 @@ class RplidarDriver:
         self._restart_scan()
 
     def _drop(self, exc: BaseException) -> None:
-        try:
-            self._port.close()
-        except Exception:
-            pass
-        self._port = None
-        self._state = "idle"
+        self._release_port()
         self.stats["disconnects"] += 1
         self.reconnection.lost(time.monotonic())
         warnings.warn(f"lost the RPLidar on {self.path} ({str(exc).splitlines()[0]}); reopening "

@@ -21,8 +21,8 @@ import time
 
 import numpy as np
 
-from mbot_lab import messages as m
 from mbot_lab.bus import Bus
+from mbot_lab.sim.routes import TravelMeter
 
 __all__ = ["run_exploration"]
 
@@ -43,15 +43,7 @@ def run_exploration(world: str = "small-dungeon", seed: int = 0, time_limit_s: f
     stack = Stack(bus, sim.robot, registry, mode=mode, particles=particles, seed=seed,
                   start=(start.x, start.y, start.theta), grid=sim.world.unknown_map(meters_per_cell),
                   sensor=sim_sensor_params())
-    driven = {"d": 0.0, "last": None}
-
-    def on_truth(pose):
-        last = driven["last"]
-        if last is not None:
-            driven["d"] += math.hypot(pose.x - last.x, pose.y - last.y)
-        driven["last"] = pose
-
-    bus.subscribe(m.TRUE_POSE, on_truth)
+    driven = TravelMeter(bus)
     events = []
     stack.on_event = lambda text, level="info": events.append((sim.utime, level, text))
     stack.start_exploration()
@@ -98,7 +90,7 @@ def _summary(sim, stack, driven, t0, world, seed, events) -> dict:
         "return_error_m": math.hypot(truth.x - start.x, truth.y - start.y),
         "sim_time_s": sim.utime * 1e-6,
         "wall_s": time.perf_counter() - t0,
-        "distance_m": driven["d"],
+        "distance_m": driven.distance_m,
         "state": getattr(status, "state", None),
         "reason": getattr(status, "reason", None),
         "plans": getattr(status, "plans", None),

@@ -22,12 +22,26 @@ from mbot_lab.components import Registry
 from mbot_lab.config import RobotConfig
 from mbot_lab.control.motion_node import MotionControllerNode
 from mbot_lab.geometry import Pose2D, wrap_angle
-from mbot_lab.messages import ODOMETRY
+from mbot_lab.messages import ODOMETRY, TRUE_POSE
 from mbot_lab.sim.noise import SimNoise
 from mbot_lab.sim.recorder import Recorder
 
 __all__ = ["square_path", "route_path", "to_start_frame", "drive_path", "drive_square",
-           "drive_route"]
+           "drive_route", "TravelMeter"]
+
+
+class TravelMeter:
+    """The distance the robot really drove [m]: the length of the TRUE_POSE path on `bus`."""
+
+    def __init__(self, bus, start: Pose2D | None = None):
+        self.distance_m = 0.0
+        self._last = start
+        bus.subscribe(TRUE_POSE, self._on_truth)
+
+    def _on_truth(self, pose: Pose2D) -> None:
+        if self._last is not None:
+            self.distance_m += self._last.distance_to(pose)
+        self._last = pose
 
 
 def square_path(size: float = 1.0, loops: int = 1) -> np.ndarray:
@@ -94,14 +108,7 @@ def drive_square(world="square", seed: int = 0, size: float = 1.0, loops: int = 
     """
     sim, bus, node = _make_sim(world, seed, robot, registry, noise, lidar)
     recorder = Recorder(bus, record, lambda: sim.utime, sim.robot.gyro_units) if record else None
-    travelled = [0.0]
-    last = [sim.true_pose]
-
-    def on_truth(pose: Pose2D) -> None:
-        travelled[0] += last[0].distance_to(pose)
-        last[0] = pose
-
-    bus.subscribe("TRUE_POSE", on_truth)
+    travelled = TravelMeter(bus, sim.true_pose)
     try:
         completed = drive_path(sim, bus, node, square_path(size, loops),
                                timeout_s=40.0 * loops * max(size, 0.25) + 20.0)
@@ -118,7 +125,7 @@ def drive_square(world="square", seed: int = 0, size: float = 1.0, loops: int = 
         "odometry_drift_m": odometry.distance_to(truth),
         "odometry_heading_drift_rad": abs(wrap_angle(odometry.theta - truth.theta)),
         "sim_time_s": sim.utime * 1e-6,
-        "distance_m": travelled[0],
+        "distance_m": travelled.distance_m,
     }
 
 
@@ -140,14 +147,7 @@ def drive_route(world="obstacles", seed: int = 0, duration_s: float = 120.0, *, 
         raise MbotLabError(f"world {sim.world.name!r} has no route; give one (x y; x y; ...)")
     lap = to_start_frame(route_path(points), sim.odometry_origin)
     recorder = Recorder(bus, record, lambda: sim.utime, sim.robot.gyro_units) if record else None
-    travelled = [0.0]
-    last = [sim.true_pose]
-
-    def on_truth(pose: Pose2D) -> None:
-        travelled[0] += last[0].distance_to(pose)
-        last[0] = pose
-
-    bus.subscribe("TRUE_POSE", on_truth)
+    travelled = TravelMeter(bus, sim.true_pose)
     end = int(round(duration_s * 1e6))
     laps = 0
     try:
@@ -160,6 +160,6 @@ def drive_route(world="obstacles", seed: int = 0, duration_s: float = 120.0, *, 
         if recorder:
             recorder.close()
     return {"world": sim.world.name, "seed": seed, "sim_time_s": sim.utime * 1e-6, "laps": laps,
-            "waypoint": node.controller.index, "distance_m": travelled[0],
+            "waypoint": node.controller.index, "distance_m": travelled.distance_m,
             "odometry_drift_m": sim.odometry_pose.distance_to(sim.true_pose),
             "messages": dict(bus.counts)}
