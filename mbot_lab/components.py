@@ -5,15 +5,18 @@ A component is named after its module below `mbot_lab/` (``slam.action_model`` i
 of components is the set of stubs: adding `assignments/planning/astar.py` registers
 ``planning.astar``.
 
-Student code is wrapped so that an unfilled stub (``NotImplementedError``) becomes one sentence
-naming the component, the file and the function to write, and any other exception names the
-component and the function that raised, instead of a traceback.
+Student code runs behind one boundary (`mbot_lab.boundary`): by default in a process of its own,
+so that nothing it does — raise, ``sys.exit``, ``os._exit``, loop forever, print, return the
+wrong shape — takes the command down or goes unexplained; every failure is one sentence naming the
+component, the student's file and line and the function (an unfilled stub: the function to
+write). ``isolation="in-process"`` runs it in this process behind the same guard (for a debugger;
+no watchdog then).
 """
 
 from __future__ import annotations
 
-import functools
 import hashlib
+import contextlib
 import importlib
 import importlib.util
 import inspect
@@ -22,11 +25,12 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Iterable
+from typing import Any, Iterable, Mapping
 
 import assignments
 from mbot_lab.config import read_toml
-from mbot_lab.errors import ComponentError, ConfigError, StubNotImplemented
+from mbot_lab.boundary.guard import failure, guarded, short_path
+from mbot_lab.errors import ComponentError, ConfigError
 
 ASSIGNMENTS_DIR = Path(assignments.__file__).resolve().parent
 PROJECT_FILE = "mbot-lab.toml"
@@ -80,10 +84,18 @@ class Registry:
         student: component names that use the student's version.
         submission: a directory holding the student's files (`slam/action_model.py` or
             `assignments/slam/action_model.py`); default: this checkout's `assignments/`.
+        isolation: "process" (the student's code in a process of its own) or "in-process".
+        limits: the student process's limits (`mbot_lab.boundary.sandbox.Limits`).
+        timeouts: seconds one call of a component may take (default 10 s).
+        output: where the student's prints go (None: stderr; a file path).
     """
 
     student: frozenset[str] = frozenset()
     submission: Path | None = None
+    isolation: str = "process"
+    limits: Any = None
+    timeouts: Mapping[str, float] = field(default_factory=dict)
+    output: str | None = None
     _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
@@ -115,11 +127,37 @@ class Registry:
     def load(self, name: str) -> ModuleType:
         """The module that implements component `name` for this run."""
         if name not in self._cache:
-            if self.is_student(name):
-                self._cache[name] = _StudentModule(name, _import_student(name, self.submission))
-            else:
+            if not self.is_student(name):
                 self._cache[name] = reference_module(name)
+            elif self.isolation == "process":
+                self._cache[name] = self.process.load(name)
+            else:
+                self._cache[name] = _StudentModule(name, _import_student(name, self.submission))
         return self._cache[name]
+
+    @property
+    def process(self):
+        """The student's process (started at the first call), for isolation="process"."""
+        process = self._cache.get("__process__")
+        if process is None:
+            from mbot_lab.boundary.client import StudentProcess
+            from mbot_lab.boundary.sandbox import Limits
+
+            process = self._cache["__process__"] = StudentProcess(
+                self.student, self.submission, self.limits or Limits(), dict(self.timeouts),
+                self.output)
+        return process
+
+    def describe(self) -> dict[str, str]:
+        """{component: "student" | "reference"} of every component (which code runs)."""
+        return {n: "student" if self.is_student(n) else "reference" for n in component_names()}
+
+    def close(self) -> None:
+        """End the student's process, if one was started."""
+        process = self._cache.pop("__process__", None)
+        if process is not None:
+            process.close()
+        self._cache.clear()
 
 
 REFERENCE = Registry()
@@ -156,11 +194,15 @@ def _import_student(name: str, submission: Path | None) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     try:
         sys.modules[module_name] = module
-        spec.loader.exec_module(module)
-    except Exception as exc:
+        with contextlib.redirect_stdout(sys.stderr):
+            spec.loader.exec_module(module)
+    except BaseException as exc:  # noqa: B036 - sys.exit at import is the student's too
         sys.modules.pop(module_name, None)
-        raise ComponentError(f"student component {name}: {path} cannot be imported: "
-                             f"{type(exc).__name__}: {exc}") from None
+        if isinstance(exc, SyntaxError):
+            raise ComponentError(f"student component {name}: {short_path(path)} cannot be imported: "
+                                 f"SyntaxError at line {exc.lineno}: {exc.msg}") from None
+        problem = str(failure(name, "import", str(path), exc)).split(" import() in ", 1)[-1]
+        raise ComponentError(f"student component {name}: importing {problem}") from None
     return module
 
 
@@ -181,35 +223,10 @@ class _StudentModule(ModuleType):
 
 def _guard(component: str, path: str | None, obj: Any) -> Any:
     if inspect.isclass(obj):
-        methods = {attr: _guard_function(component, path, f"{obj.__name__}.{attr}", fn)
+        methods = {attr: guarded(component, path, f"{obj.__name__}.{attr}", fn)
                    for attr, fn in vars(obj).items()
                    if inspect.isfunction(fn) and (not attr.startswith("_") or attr == "__init__"
                                                   or attr == "__call__")}
         return type(obj.__name__, (obj,), {**methods, "__module__": obj.__module__,
                                            "__doc__": obj.__doc__})
-    return _guard_function(component, path, obj.__name__, obj)
-
-
-def _guard_function(component: str, path: str | None, qualname: str, fn):
-    @functools.wraps(fn)
-    def guarded(*args, **kwargs):
-        try:
-            return fn(*args, **kwargs)
-        except (StubNotImplemented, ComponentError):
-            raise
-        except NotImplementedError:
-            raise StubNotImplemented(
-                f"{component} is still the stub: write {qualname}() in {_short(path)}") from None
-        except Exception as exc:
-            raise ComponentError(f"student component {component}: {qualname}() in {_short(path)} "
-                                 f"raised {type(exc).__name__}: {exc}") from exc
-    return guarded
-
-
-def _short(path: str | None) -> str:
-    if path is None:
-        return "?"
-    try:
-        return str(Path(path).resolve().relative_to(Path.cwd()))
-    except ValueError:
-        return str(path)
+    return guarded(component, path, obj.__name__, obj)

@@ -1,0 +1,225 @@
+"""The student's process: it imports the student's files and answers calls from the parent.
+
+Started by `mbot_lab.boundary.client.StudentProcess` as ``python -m mbot_lab.boundary.child SPEC``
+with two pipes. It confines itself first (`mbot_lab.boundary.sandbox`), then serves requests —
+``load`` a component, ``call`` a function or method, ``getattr`` / ``setattr`` on an object it
+holds — one at a time, each answered by one frame (`mbot_lab.boundary.wire`). Student code runs
+behind the in-process guard (`mbot_lab.boundary.guard`), so a failure comes back as the same
+sentence a student sees when their code runs in the parent. Objects that cannot cross by value
+stay here, in a table of handles.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mbot_lab.boundary import sandbox
+from mbot_lab.boundary.wire import Codec, WireError, receive, send
+
+_BIT_GENERATORS = ("PCG64", "PCG64DXSM", "Philox", "SFC64", "MT19937")
+
+
+class Server:
+    """Serve one parent over (rfd, wfd) with the student components of `registry`."""
+
+    def __init__(self, registry, rfd: int, wfd: int):
+        self.registry, self.rfd, self.wfd = registry, rfd, wfd
+        self.handles: dict[int, Any] = {}
+        self.next_handle = 1
+        self.rngs: dict[int, np.random.Generator] = {}
+        self.codec = Codec(self._new_handle, {
+            "$h": lambda t: self._handle(t["$h"]),
+            "$rng": self._rng,
+            "$registry": lambda t: self.registry,
+            "$component": lambda t: self.registry.load(str(t["$component"])),
+            "$module": self._reference_module,
+        })
+
+    # -- values ------------------------------------------------------------------------------------
+
+    def _new_handle(self, obj: Any) -> dict:
+        number = self.next_handle
+        self.next_handle += 1
+        self.handles[number] = obj
+        return {"$h": number, "type": type(obj).__name__ if not inspect.isclass(obj) else obj.__name__,
+                "callable": callable(obj)}
+
+    def _handle(self, number) -> Any:
+        try:
+            return self.handles[int(number)]
+        except (KeyError, ValueError, TypeError):
+            raise WireError(f"no object {number!r} in the student's process") from None
+
+    def _rng(self, tree: dict) -> np.random.Generator:
+        number = int(tree["$rng"])
+        rng = self.rngs.get(number)
+        if rng is None:
+            bits = tree.get("bits")
+            if bits not in _BIT_GENERATORS:
+                raise WireError(f"unknown bit generator {bits!r}")
+            rng = self.rngs[number] = np.random.Generator(getattr(np.random, bits)())
+        rng.bit_generator.state = tree["state"]
+        return rng
+
+    @staticmethod
+    def _reference_module(tree: dict):
+        name = str(tree["$module"])
+        if not name.startswith("mbot_lab."):
+            raise WireError(f"{name!r} is not a module of the project")
+        return importlib.import_module(name)
+
+    # -- requests ----------------------------------------------------------------------------------
+
+    def serve(self) -> None:
+        from mbot_lab.errors import MbotLabError, StubNotImplemented
+
+        while True:
+            try:
+                header, buffers = receive(self.rfd)
+            except (EOFError, OSError):
+                return
+            for number in header.get("release", ()):
+                self.handles.pop(number, None)
+            out: list[bytes] = []
+            try:
+                states = {n: r.bit_generator.state for n, r in self.rngs.items()}
+                reply = getattr(self, "op_" + str(header.get("op")))(header, buffers, out)
+                changed = {str(n): r.bit_generator.state for n, r in self.rngs.items()
+                           if states.get(n) != r.bit_generator.state}
+                reply = {"ok": True, "rngs": changed, **reply}
+            except StubNotImplemented as exc:
+                reply, out = {"ok": False, "kind": "stub", "message": str(exc)}, []
+            except MbotLabError as exc:
+                reply, out = {"ok": False, "kind": "component", "message": str(exc)}, []
+            except AttributeError as exc:
+                reply, out = {"ok": False, "kind": "attribute", "message": str(exc)}, []
+            except BaseException as exc:  # noqa: B036 - a request must always be answered
+                reply, out = {"ok": False, "kind": "internal",
+                              "message": f"{type(exc).__name__}: {exc}"}, []
+            send(self.wfd, reply, out)
+
+    def op_load(self, header, buffers, out) -> dict:
+        from mbot_lab.components import public_api, reference_module
+
+        name = str(header["component"])
+        module = self.registry.load(name)
+        own = getattr(module, "_module", module)
+        reference = reference_module(name)
+        api, copied = {}, []
+        for attr, ref_obj in public_api(reference).items():
+            obj = getattr(own, attr, None)
+            if obj is None:
+                api[attr] = {"kind": "missing"}
+            elif obj is ref_obj or not (inspect.isfunction(obj) or inspect.isclass(obj)) \
+                    or _is_interface(ref_obj):
+                api[attr] = {"kind": "reference"}
+                if obj is ref_obj and _is_answer(reference, ref_obj):
+                    copied.append(attr)
+            else:
+                api[attr] = {"kind": "class" if inspect.isclass(obj) else "function",
+                             "line": _first_line(obj)}
+        return {"file": getattr(module, "__file__", None), "api": api, "copied": copied}
+
+    def op_call(self, header, buffers, out) -> dict:
+        target = header["target"]
+        if "component" in target:
+            fn = getattr(self.registry.load(str(target["component"])), str(target["attr"]))
+        elif "method" in target:
+            fn = getattr(self._handle(target["handle"]), str(target["method"]))
+        else:
+            fn = self._handle(target["handle"])
+        args = self.codec.decode(header.get("args", []), buffers)
+        kwargs = {str(k): self.codec.decode(v, buffers) for k, v in header.get("kwargs", {}).items()}
+        before = {i: _snapshot(a) for i, a in enumerate(args) if _snapshot(a) is not None}
+        before.update({k: _snapshot(v) for k, v in kwargs.items() if _snapshot(v) is not None})
+        value = fn(*args, **kwargs)
+        mutated = []
+        for key, snapshot in before.items():
+            arg = args[key] if isinstance(key, int) else kwargs[key]
+            if _snapshot(arg) != snapshot:
+                mutated.append([key, self.codec.encode(arg, out)])
+        return {"value": self.codec.encode(value, out), "mutated": mutated}
+
+    def op_getattr(self, header, buffers, out) -> dict:
+        value = getattr(self._handle(header["handle"]), str(header["name"]))
+        if callable(value) and (inspect.ismethod(value) or inspect.isfunction(value)):
+            return {"callable": True, "line": _first_line(getattr(value, "__func__", value))}
+        return {"value": self.codec.encode(value, out)}
+
+    def op_setattr(self, header, buffers, out) -> dict:
+        setattr(self._handle(header["handle"]), str(header["name"]),
+                self.codec.decode(header["value"], buffers))
+        return {}
+
+    def op_ping(self, header, buffers, out) -> dict:
+        return {}
+
+
+def _snapshot(value):
+    """What a call may change in place: an array's bytes, a grid's cells and stamp."""
+    if isinstance(value, np.ndarray):
+        return value.shape, value.tobytes()
+    cells = getattr(value, "cells", None)
+    if isinstance(cells, np.ndarray) and hasattr(value, "meters_per_cell"):
+        return cells.shape, cells.tobytes(), getattr(value, "utime", None)
+    return None
+
+
+def _is_interface(obj) -> bool:
+    """Parameter dataclasses and constants belong to the interface, not to the student's answer."""
+    import dataclasses
+
+    return inspect.isclass(obj) and dataclasses.is_dataclass(obj)
+
+
+def _is_answer(reference, obj) -> bool:
+    return (inspect.isfunction(obj) or inspect.isclass(obj)) and not _is_interface(obj) \
+        and getattr(obj, "__module__", None) == reference.__name__
+
+
+def _first_line(obj) -> int | None:
+    code = getattr(inspect.unwrap(obj), "__code__", None)
+    if code is not None:
+        return code.co_firstlineno
+    try:
+        return inspect.getsourcelines(obj)[1]
+    except (OSError, TypeError):
+        return None
+
+
+def main(argv: list[str]) -> int:
+    spec = json.loads(argv[0])
+    rfd, wfd = spec["fds"]
+    try:
+        scratch = Path.cwd()
+        limits = sandbox.Limits(**{k: tuple(v) if k == "readable" else v
+                                   for k, v in spec["limits"].items()})
+        sandbox.enter(limits, scratch)
+        # everything the stack imports, before Landlock closes the rest of the filesystem
+        import scipy.ndimage, scipy.sparse, scipy.sparse.csgraph  # noqa: E401,F401
+        from mbot_lab.components import Registry, component_names
+        for name in component_names():
+            importlib.import_module(f"mbot_lab.{name}")
+        if limits.landlock:
+            sandbox.restrict_filesystem(scratch, limits.readable)
+        submission = spec.get("submission")
+        registry = Registry(frozenset(spec["student"]), Path(submission) if submission else None,
+                            isolation="in-process")
+    except BaseException as exc:  # noqa: B036 - say why, whatever it was
+        send(wfd, {"ready": False, "message": f"{type(exc).__name__}: {exc}"}, [])
+        return 1
+    send(wfd, {"ready": True}, [])
+    Server(registry, rfd, wfd).serve()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

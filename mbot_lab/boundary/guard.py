@@ -1,0 +1,132 @@
+"""Student calls in this process: every failure becomes one sentence with the student's file and line.
+
+`guarded(component, path, qualname, fn)` wraps one student function. It catches everything the
+function can do short of ending the process — exceptions, ``sys.exit`` (SystemExit),
+``KeyboardInterrupt`` — and turns it into a `ComponentError` (an unfilled stub into
+`StubNotImplemented`); it checks the return value against the component's contract
+(`mbot_lab.boundary.contracts`); and it sends what the student prints to stderr, so that a
+command's ``--json`` on stdout stays JSON. The same sentences are used when the student's code runs
+in its own process (`mbot_lab.boundary.client`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import inspect
+import sys
+import traceback
+from pathlib import Path
+from typing import Any, Callable
+
+from mbot_lab.boundary.contracts import ContractViolation, check_result
+from mbot_lab.errors import ComponentError, StubNotImplemented
+
+__all__ = ["guarded", "short_path", "failure", "stub_sentence", "contract_sentence",
+           "bind_arguments", "student_line"]
+
+
+def short_path(path: str | Path | None) -> str:
+    """`path` relative to the working directory when it lies below it (what a student types)."""
+    if path is None:
+        return "?"
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd()))
+    except (ValueError, OSError):
+        return str(path)
+
+
+def student_line(tb, path: str | None) -> int | None:
+    """The line of the deepest traceback frame in the student's file (where it went wrong)."""
+    if path is None or tb is None:
+        return None
+    target = str(Path(path).resolve())
+    line = None
+    for frame, lineno in traceback.walk_tb(tb):
+        try:
+            if str(Path(frame.f_code.co_filename).resolve()) == target:
+                line = lineno
+        except OSError:
+            continue
+    return line
+
+
+def _where(path: str | None, line: int | None) -> str:
+    return short_path(path) + (f":{line}" if line else "")
+
+
+def stub_sentence(component: str, qualname: str, path: str | None) -> str:
+    return f"{component} is still the stub: write {qualname}() in {short_path(path)}"
+
+
+def contract_sentence(component: str, qualname: str, path: str | None, line: int | None,
+                      problem: str) -> str:
+    return f"student component {component}: {qualname}() in {_where(path, line)} {problem}"
+
+
+def failure(component: str, qualname: str, path: str | None, exc: BaseException) -> ComponentError:
+    """The error to raise for a student function that raised `exc` (any BaseException)."""
+    if isinstance(exc, (StubNotImplemented, ComponentError)):
+        return exc
+    line = student_line(exc.__traceback__, path)
+    if isinstance(exc, NotImplementedError) and line is not None:
+        return StubNotImplemented(stub_sentence(component, qualname, path))
+    where = _where(path, line)
+    if isinstance(exc, SystemExit):
+        what = f"called sys.exit({exc.code!r})"
+    elif isinstance(exc, KeyboardInterrupt):
+        what = "was interrupted (KeyboardInterrupt)"
+    else:
+        text = str(exc).strip().splitlines()
+        what = f"raised {type(exc).__name__}" + (f": {text[0]}" if text else "")
+    return ComponentError(f"student component {component}: {qualname}() in {where} {what}")
+
+
+_SIGNATURES: dict[tuple[str, str], inspect.Signature | None] = {}
+
+
+def bind_arguments(component: str, qualname: str, args: tuple, kwargs: dict) -> dict:
+    """The call's arguments by the reference's parameter names (defaults applied), for the checks."""
+    key = (component, qualname)
+    if key not in _SIGNATURES:
+        from mbot_lab.components import reference_module
+
+        obj: Any = reference_module(component)
+        try:
+            for part in qualname.split("."):
+                obj = getattr(obj, part)
+            _SIGNATURES[key] = inspect.signature(obj)
+        except (AttributeError, TypeError, ValueError):
+            _SIGNATURES[key] = None
+    signature = _SIGNATURES[key]
+    if signature is None:
+        return {}
+    try:
+        bound = signature.bind(*args, **kwargs)
+    except TypeError:
+        return {}
+    bound.apply_defaults()
+    return dict(bound.arguments)
+
+
+def guarded(component: str, path: str | None, qualname: str, fn: Callable) -> Callable:
+    """`fn` with the student boundary around it (see the module docstring); a method is
+    wrapped unbound, so its `self` is the first argument, as in the reference's signature."""
+    line = getattr(getattr(fn, "__code__", None), "co_firstlineno", None)
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        try:
+            with contextlib.redirect_stdout(sys.stderr):
+                result = fn(*args, **kwargs)
+        except BaseException as exc:  # noqa: B036 - the boundary owns every way out
+            raise failure(component, qualname, path, exc) from None
+        try:
+            check_result(component, qualname,
+                         bind_arguments(component, qualname, args, kwargs),
+                         result)
+        except ContractViolation as problem:
+            raise ComponentError(contract_sentence(component, qualname, path, line, str(problem))) from None
+        return result
+
+    return call

@@ -1,0 +1,199 @@
+"""The student's process: resource limits, a scratch directory, and whatever isolation the kernel
+gives without asking anyone.
+
+Always: a session of its own (a terminal's Ctrl-C goes to the parent, which reports it, and the
+whole group is killed at the end), death with the parent (PR_SET_PDEATHSIG), a scrubbed
+environment, a scratch working directory, and the limits of `Limits` (address space, CPU seconds,
+processes, file size; no core files). As root (a Gradescope container, a grading server) the
+student's process also leaves the network (a network namespace of its own) and runs as an
+unprivileged user (``nobody``), which cannot read files that are not world-readable, such as the
+hidden cases, the rubric and the results. Where Landlock is available (Linux ≥ 5.13, any user) it
+may write only below its scratch directory and read only the Python installation, the project,
+the system's libraries and its scratch directory. `describe()` says in one line what is in force.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import resource
+import signal
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["Limits", "enter", "child_environment", "restrict_filesystem", "landlock_abi",
+           "describe"]
+
+UNPRIVILEGED_USER = 65534            # nobody / nogroup on Debian and most distributions
+_PR_SET_PDEATHSIG = 1
+_CLONE_NEWNET = 0x40000000
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the student's process may use.
+
+    Args:
+        address_space: bytes of virtual memory (None: no limit).
+        cpu_seconds: CPU time of the whole process (None: no limit); the wall-clock limit of each
+            call is the registry's timeout.
+        processes: processes and threads the user may own; None: no limit (only enforced for an
+            unprivileged user, so as root it applies once the process runs as ``nobody``).
+        file_size: bytes of the largest file it may write.
+        unprivileged: as root, run as ``nobody`` without network.
+        landlock: confine reads and writes with Landlock where the kernel has it.
+        readable: extra directories the process may read (besides Python, the project, the system).
+    """
+
+    address_space: int | None = None
+    cpu_seconds: int | None = None
+    processes: int | None = None
+    file_size: int | None = 1 << 30
+    unprivileged: bool = False
+    landlock: bool = False
+    readable: tuple[str, ...] = field(default_factory=tuple)
+
+
+def _libc():
+    return ctypes.CDLL(None, use_errno=True)
+
+
+def enter(limits: Limits, scratch: Path) -> None:
+    """Confine this process (the student's, before it imports student code): death with the
+    parent, no Ctrl-C of its own, the limits, and as root the unprivileged user without network.
+    The parent started it in a session of its own (``start_new_session``)."""
+    libc = _libc()
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() == 1:              # the parent is already gone
+        os._exit(1)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    if limits.address_space is not None:
+        resource.setrlimit(resource.RLIMIT_AS, (limits.address_space, limits.address_space))
+    if limits.cpu_seconds is not None:
+        resource.setrlimit(resource.RLIMIT_CPU, (limits.cpu_seconds, limits.cpu_seconds + 1))
+    if limits.file_size is not None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limits.file_size, limits.file_size))
+    if limits.unprivileged and os.geteuid() == 0:
+        libc.unshare(_CLONE_NEWNET)        # no network for the student's code
+        for root, dirs, files in os.walk(scratch):
+            for name in (*dirs, *files):
+                os.lchown(os.path.join(root, name), UNPRIVILEGED_USER, UNPRIVILEGED_USER)
+        os.chown(scratch, UNPRIVILEGED_USER, UNPRIVILEGED_USER)
+        os.setgroups([])
+        os.setgid(UNPRIVILEGED_USER)
+        os.setuid(UNPRIVILEGED_USER)
+    if limits.processes is not None:
+        resource.setrlimit(resource.RLIMIT_NPROC, (limits.processes, limits.processes))
+
+
+_KEEP_ENV = ("PATH", "LANG", "LC_ALL", "LC_CTYPE", "TERM", "TZ", "VIRTUAL_ENV")
+
+
+def child_environment(scratch: Path) -> dict[str, str]:
+    """The environment of the student's process: the locale and numerics settings, nothing else."""
+    env = {k: v for k, v in os.environ.items()
+           if k in _KEEP_ENV or k.startswith(("OPENBLAS_", "OMP_", "MKL_"))}
+    project = str(Path(__file__).resolve().parents[2])
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")   # one thread: fair timings, no thread storm
+    env.setdefault("OMP_NUM_THREADS", "1")
+    env.update(HOME=str(scratch), TMPDIR=str(scratch), PYTHONDONTWRITEBYTECODE="1",
+               PYTHONHASHSEED="0", PYTHONPATH=project, PYTHONNOUSERSITE="1")
+    return env
+
+
+# -- Landlock ----------------------------------------------------------------------------------------
+
+_SYS_CREATE, _SYS_ADD_RULE, _SYS_RESTRICT = 444, 445, 446
+_READ = (1 << 0) | (1 << 2) | (1 << 3)           # EXECUTE, READ_FILE, READ_DIR
+_WRITE = ((1 << 1) | (1 << 4) | (1 << 5) | (1 << 6) | (1 << 7) | (1 << 8) | (1 << 9) | (1 << 10)
+          | (1 << 11) | (1 << 12))               # WRITE_FILE … MAKE_SYM
+_REFER, _TRUNCATE = 1 << 13, 1 << 14
+_FILE_RIGHTS = (1 << 0) | (1 << 1) | (1 << 2) | _TRUNCATE   # the rights a rule on a file may hold
+
+
+class _RulesetAttr(ctypes.Structure):
+    _fields_ = [("handled_access_fs", ctypes.c_uint64)]
+
+
+class _PathBeneathAttr(ctypes.Structure):
+    _pack_ = 1
+    _fields_ = [("allowed_access", ctypes.c_uint64), ("parent_fd", ctypes.c_int32)]
+
+
+def landlock_abi() -> int:
+    """The kernel's Landlock ABI version, 0 when there is none."""
+    if not sys.platform.startswith("linux"):
+        return 0
+    libc = _libc()
+    libc.syscall.restype = ctypes.c_long
+    version = libc.syscall(_SYS_CREATE, None, ctypes.c_size_t(0), ctypes.c_uint32(1))
+    return max(int(version), 0)
+
+
+def _readable_roots(scratch: Path, extra: tuple[str, ...]) -> list[str]:
+    roots = {sys.prefix, sys.base_prefix, sys.exec_prefix, str(Path(__file__).resolve().parents[2]),
+             "/usr", "/lib", "/lib64", "/lib32", "/etc", "/dev", "/proc", "/sys", "/bin", "/sbin",
+             str(scratch), *extra}
+    roots |= {p for p in sys.path if p and os.path.isdir(p)}
+    return sorted(r for r in roots if os.path.exists(r))
+
+
+def restrict_filesystem(scratch: Path, extra_readable: tuple[str, ...] = ()) -> bool:
+    """Confine this process with Landlock: read the roots above, write only below `scratch`.
+
+    Returns False when the kernel has no Landlock (nothing is changed then).
+    """
+    abi = landlock_abi()
+    if abi < 1:
+        return False
+    handled = _READ | _WRITE | (_REFER if abi >= 2 else 0) | (_TRUNCATE if abi >= 3 else 0)
+    libc = _libc()
+    libc.syscall.restype = ctypes.c_long
+    attr = _RulesetAttr(handled)
+    ruleset = libc.syscall(_SYS_CREATE, ctypes.byref(attr), ctypes.c_size_t(ctypes.sizeof(attr)),
+                           ctypes.c_uint32(0))
+    if ruleset < 0:
+        return False
+    try:
+        def allow(path: str, access: int) -> None:
+            fd = os.open(path, os.O_PATH | os.O_CLOEXEC)
+            try:
+                rule = _PathBeneathAttr(access if os.path.isdir(path) else access & _FILE_RIGHTS, fd)
+                libc.syscall(_SYS_ADD_RULE, ctypes.c_int(ruleset), ctypes.c_int(1),
+                             ctypes.byref(rule), ctypes.c_uint32(0))
+            finally:
+                os.close(fd)
+
+        for root in _readable_roots(scratch, extra_readable):
+            allow(root, _READ)
+        allow(str(scratch), handled)
+        allow("/dev/null", _READ | (1 << 1))
+        libc.prctl(38, 1, 0, 0, 0)                # PR_SET_NO_NEW_PRIVS, required without CAP_SYS_ADMIN
+        if libc.syscall(_SYS_RESTRICT, ctypes.c_int(ruleset), ctypes.c_uint32(0)) < 0:
+            return False
+    finally:
+        os.close(ruleset)
+    return True
+
+
+def describe(limits: Limits) -> str:
+    """One line: what isolation the student's process has under `limits` on this machine."""
+    parts = ["own process and session"]
+    if limits.unprivileged and os.geteuid() == 0:
+        parts.append("user nobody without network")
+    elif limits.unprivileged:
+        parts.append("same user (not root: no user switch)")
+    if limits.landlock:
+        abi = landlock_abi()
+        parts.append(f"Landlock ABI {abi} (reads: Python, project, system; writes: scratch)"
+                     if abi else "no Landlock in this kernel")
+    if limits.address_space:
+        parts.append(f"memory {limits.address_space / 2**30:g} GiB")
+    if limits.cpu_seconds:
+        parts.append(f"CPU {limits.cpu_seconds} s")
+    if limits.processes:
+        parts.append(f"{limits.processes} processes")
+    parts.append("scrubbed environment, scratch directory")
+    return "student code: " + ", ".join(parts)
