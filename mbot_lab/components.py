@@ -100,15 +100,17 @@ class Registry:
 
     @classmethod
     def from_spec(cls, spec: str | Iterable[str] | None = None, submission: str | Path | None = None,
-                  project_file: str | Path | None = None) -> "Registry":
-        """Build from ``--student NAME[,NAME]|all`` and the ``[components]`` table of mbot-lab.toml.
+                  project_file: str | Path | None = None, *, isolation: str = "process") -> "Registry":
+        """Build from ``--student NAME[,NAME]|all`` and mbot-lab.toml (see `PROJECT_KEYS`).
 
-        The table maps a component to ``"student"`` or ``"reference"``; the command line adds to it.
+        The ``[components]`` table maps a component to ``"student"`` or ``"reference"``; the
+        command line adds to it. ``[timeouts]`` gives the seconds one call of a component may take.
         """
         chosen: set[str] = set()
+        timeouts: dict[str, float] = {}
         path = Path(project_file) if project_file else Path.cwd() / PROJECT_FILE
         if path.exists():
-            table, root = _read_project_file(path)
+            table, root, timeouts = _read_project_file(path)
             chosen |= {n for n, v in table.items() if v == "student"}
             submission = submission or root
         if spec:
@@ -119,7 +121,8 @@ class Registry:
                 elif item:
                     _check_name(item)
                     chosen.add(item)
-        return cls(frozenset(chosen), Path(submission) if submission else None)
+        return cls(frozenset(chosen), Path(submission) if submission else None, isolation=isolation,
+                   timeouts=timeouts)
 
     def is_student(self, name: str) -> bool:
         return name in self.student
@@ -169,17 +172,37 @@ def _check_name(name: str) -> None:
         raise ConfigError(f"unknown component {name!r}; components: {', '.join(known)}")
 
 
-def _read_project_file(path: Path) -> tuple[dict[str, str], str | None]:
+#: The keys of mbot-lab.toml: where the student's files are, which components are theirs, and
+#: how long one call of a component may take.
+PROJECT_KEYS = ("submission", "components", "timeouts")
+
+
+def _read_project_file(path: Path) -> tuple[dict[str, str], str | None, dict[str, float]]:
     data = read_toml(path, "project file")
+    unknown = sorted(set(data) - set(PROJECT_KEYS))
+    if unknown:
+        raise ConfigError(f"{path}: unknown key {unknown[0]!r}; the keys are {', '.join(PROJECT_KEYS)}")
     table = data.get("components", {})
+    if not isinstance(table, dict):
+        raise ConfigError(f"{path}: components must be a table of component = \"student\"")
     for name, value in table.items():
         _check_name(name)
         if value not in ("student", "reference"):
             raise ConfigError(f"{path}: [components] {name} must be \"student\" or \"reference\"")
+    timeouts = data.get("timeouts", {})
+    if not isinstance(timeouts, dict):
+        raise ConfigError(f"{path}: timeouts must be a table of component = seconds")
+    for name, value in timeouts.items():
+        _check_name(name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
+                or value == float("inf"):
+            raise ConfigError(f"{path}: [timeouts] {name} must be a positive number of seconds")
     root = data.get("submission")
     if root is not None:
+        if not isinstance(root, str):
+            raise ConfigError(f"{path}: submission must be a directory name")
         root = str((path.parent / root).resolve())
-    return table, root
+    return table, root, {k: float(v) for k, v in timeouts.items()}
 
 
 def _import_student(name: str, submission: Path | None) -> ModuleType:

@@ -211,6 +211,8 @@ def main(argv: list[str]) -> int:
         if limits.landlock:
             sandbox.restrict_filesystem(scratch, limits.readable)
         submission = spec.get("submission")
+        from mbot_lab.boundary.guard import show_paths_from
+        show_paths_from(spec["cwd"], spec.get("aliases"))
         registry = Registry(frozenset(spec["student"]), Path(submission) if submission else None,
                             isolation="in-process")
     except BaseException as exc:  # noqa: B036 - say why, whatever it was

@@ -100,16 +100,18 @@ class StudentProcess:
 
     def _start(self) -> None:
         scratch = Path(tempfile.mkdtemp(prefix="mbot-lab-student-"))
-        submission = self.submission
+        submission, aliases = self.submission, {}
         if submission is not None and self.copy_submission:
             target = scratch / "submission"
             shutil.copytree(submission, target, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            aliases[str(target)] = str(Path(submission).resolve())
             submission = target
         to_child, from_parent = os.pipe()
         from_child, to_parent = os.pipe()
         limits = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self.limits).items()}
         spec = {"fds": [to_child, to_parent], "student": sorted(self.student),
-                "submission": str(submission) if submission is not None else None, "limits": limits}
+                "submission": str(submission) if submission is not None else None, "limits": limits,
+                "cwd": str(Path.cwd()), "aliases": aliases}
         out = None
         if self.output is not None:
             out = open(self.output, "ab")

@@ -26,14 +26,31 @@ __all__ = ["guarded", "short_path", "failure", "stub_sentence", "contract_senten
            "bind_arguments", "student_line"]
 
 
+_SHOWN_FROM: dict[str, Any] = {"cwd": None, "aliases": {}}
+
+
+def show_paths_from(cwd: str | Path, aliases: dict[str, str] | None = None) -> None:
+    """Name files as seen from `cwd`, with `aliases` {copy: original} undone (the student's
+    process runs in a scratch directory, on a copy of the submission, but speaks to the user)."""
+    _SHOWN_FROM["cwd"] = Path(cwd)
+    _SHOWN_FROM["aliases"] = {str(Path(k).resolve()): str(v) for k, v in (aliases or {}).items()}
+
+
 def short_path(path: str | Path | None) -> str:
     """`path` relative to the working directory when it lies below it (what a student types)."""
     if path is None:
         return "?"
     try:
-        return str(Path(path).resolve().relative_to(Path.cwd()))
-    except (ValueError, OSError):
+        text = str(Path(path).resolve())
+    except OSError:
         return str(path)
+    for copy, original in _SHOWN_FROM["aliases"].items():
+        if text == copy or text.startswith(copy + "/"):
+            text = original + text[len(copy):]
+    try:
+        return str(Path(text).relative_to(_SHOWN_FROM["cwd"] or Path.cwd()))
+    except ValueError:
+        return text
 
 
 def student_line(tb, path: str | None) -> int | None:

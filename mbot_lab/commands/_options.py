@@ -20,6 +20,8 @@ def add_stack_options(parser: argparse.ArgumentParser, *, default_preset: str | 
                             "(comma-separated, e.g. slam.action_model, or 'all')")
     group.add_argument("--submission", metavar="DIR", default=None,
                        help="directory with the student's files (default: assignments/)")
+    group.add_argument("--in-process", action="store_true",
+                       help="run the student's code in this process (for a debugger; no watchdog)")
 
 
 def robot_from_args(args: argparse.Namespace) -> RobotConfig:
@@ -27,7 +29,8 @@ def robot_from_args(args: argparse.Namespace) -> RobotConfig:
 
 
 def registry_from_args(args: argparse.Namespace) -> Registry:
-    return Registry.from_spec(getattr(args, "student", None), getattr(args, "submission", None))
+    return Registry.from_spec(getattr(args, "student", None), getattr(args, "submission", None),
+                              isolation="in-process" if getattr(args, "in_process", False) else "process")
 
 
 def print_json(data) -> None:
