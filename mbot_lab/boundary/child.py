@@ -41,6 +41,8 @@ class Server:
             "$registry": lambda t: self.registry,
             "$component": lambda t: self.registry.load(str(t["$component"])),
             "$module": self._reference_module,
+            "$attr": lambda t: getattr(self.registry.load(str(t["$attr"][0])), str(t["$attr"][1])),
+            "$ref": self._reference_class,
         })
 
     # -- values ------------------------------------------------------------------------------------
@@ -68,6 +70,16 @@ class Server:
             rng = self.rngs[number] = np.random.Generator(getattr(np.random, bits)())
         rng.bit_generator.state = tree["state"]
         return rng
+
+    @staticmethod
+    def _reference_class(tree: dict):
+        module, _, qualname = str(tree["$ref"]).partition(":")
+        if not module.startswith("mbot_lab."):
+            raise WireError(f"{module!r} is not a module of the project")
+        obj = importlib.import_module(module)
+        for part in qualname.split("."):
+            obj = getattr(obj, part)
+        return obj
 
     @staticmethod
     def _reference_module(tree: dict):
@@ -174,10 +186,10 @@ def _snapshot(value):
 
 
 def _is_interface(obj) -> bool:
-    """Parameter dataclasses and constants belong to the interface, not to the student's answer."""
-    import dataclasses
+    """Parameter and result dataclasses belong to the interface, not to the student's answer."""
+    from mbot_lab.boundary.wire import known_dataclasses
 
-    return inspect.isclass(obj) and dataclasses.is_dataclass(obj)
+    return inspect.isclass(obj) and f"{obj.__module__}.{obj.__qualname__}" in known_dataclasses()
 
 
 def _is_answer(reference, obj) -> bool:

@@ -83,6 +83,8 @@ class StudentProcess:
 
         self._codec.special = [(RemoteObject, lambda o: {"$h": o._check()}),
                                (Registry, lambda r: {"$registry": 1}),
+                               (RemoteFunction, self._function_tree),
+                               (type, self._class_tree),
                                (ModuleType, self._module_tree),
                                (np.random.Generator, self._rng_tree)]
         self._decoding_component = ""
@@ -290,6 +292,16 @@ class StudentProcess:
         if module.__name__.startswith("mbot_lab."):
             return {"$module": module.__name__}
         return self._unsendable(module)
+
+    def _function_tree(self, fn: "RemoteFunction") -> dict:
+        if "component" not in fn._target:
+            return self._unsendable(fn)
+        return {"$attr": [fn._target["component"], fn._target["attr"]]}
+
+    def _class_tree(self, cls: type) -> dict:
+        if cls.__module__.startswith("mbot_lab.") and "<" not in cls.__qualname__:
+            return {"$ref": f"{cls.__module__}:{cls.__qualname__}"}
+        return self._unsendable(cls)
 
     def _rng_tree(self, rng: np.random.Generator) -> dict:
         entry = self._rngs.get(id(rng))

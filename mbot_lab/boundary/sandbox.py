@@ -59,6 +59,31 @@ def _libc():
     return ctypes.CDLL(None, use_errno=True)
 
 
+def _others_can_read(path: str) -> bool:
+    """Whether a user with no rights of its own can reach and read `path` (its directories are
+    searchable by others, the file or directory itself readable by others)."""
+    import stat
+
+    target = Path(os.path.realpath(path))
+    try:
+        if not target.stat().st_mode & stat.S_IROTH:
+            return False
+        return all(p.stat().st_mode & stat.S_IXOTH for p in target.parents)
+    except OSError:
+        return False
+
+
+def can_switch_user() -> bool:
+    """As root, whether ``nobody`` could run this Python and import the project."""
+    if os.geteuid() != 0:
+        return False
+    import numpy
+
+    roots = (sys.executable, sys.base_prefix, sys.prefix, os.path.dirname(os.__file__),
+             os.path.dirname(numpy.__file__), str(Path(__file__).resolve().parents[2]))
+    return all(_others_can_read(p) for p in roots)
+
+
 def enter(limits: Limits, scratch: Path) -> None:
     """Confine this process (the student's, before it imports student code): death with the
     parent, no Ctrl-C of its own, the limits, and as root the unprivileged user without network.
@@ -77,6 +102,7 @@ def enter(limits: Limits, scratch: Path) -> None:
         resource.setrlimit(resource.RLIMIT_FSIZE, (limits.file_size, limits.file_size))
     if limits.unprivileged and os.geteuid() == 0:
         libc.unshare(_CLONE_NEWNET)        # no network for the student's code
+    if limits.unprivileged and can_switch_user():
         for root, dirs, files in os.walk(scratch):
             for name in (*dirs, *files):
                 os.lchown(os.path.join(root, name), UNPRIVILEGED_USER, UNPRIVILEGED_USER)
@@ -181,8 +207,10 @@ def restrict_filesystem(scratch: Path, extra_readable: tuple[str, ...] = ()) -> 
 def describe(limits: Limits) -> str:
     """One line: what isolation the student's process has under `limits` on this machine."""
     parts = ["own process and session"]
-    if limits.unprivileged and os.geteuid() == 0:
+    if limits.unprivileged and can_switch_user():
         parts.append("user nobody without network")
+    elif limits.unprivileged and os.geteuid() == 0:
+        parts.append("root without network (the Python installation is not readable by nobody)")
     elif limits.unprivileged:
         parts.append("same user (not root: no user switch)")
     if limits.landlock:

@@ -11,6 +11,7 @@ of every array the header refers to. Values are encoded as JSON trees with a few
     {"$rng": id, "bits": "PCG64", "state": {...}}      a numpy Generator, tracked by id
     {"$h": id, "type": "Planner"}        an object that stays in the student's process
     {"$registry": 1}, {"$component": "slam.action_model"}   the registry, a component module
+    {"$attr": [component, name]}, {"$ref": "mbot_lab.control.pid:PID"}   a component's class
 
 Only numeric dtypes and the project's own dataclasses are decoded, so a hostile child can send
 nothing that runs code in the parent. Anything else a student function returns stays in the
@@ -49,6 +50,8 @@ class WireError(Exception):
     """A frame or a value that does not follow the protocol (a broken or hostile peer)."""
 
 
+# Dataclasses with behaviour are a student's answer, not data: they stay where they were made.
+_NOT_DATA = {"mbot_lab.slam.particle_filter.ParticleFilter"}
 _KNOWN: dict[str, type] | None = None
 
 
@@ -60,9 +63,10 @@ def known_dataclasses() -> dict[str, type]:
         for name in _DATACLASS_MODULES:
             module = importlib.import_module(name)
             for obj in vars(module).values():
+                path = f"{name}.{getattr(obj, '__qualname__', '')}"
                 if isinstance(obj, type) and dataclasses.is_dataclass(obj) \
-                        and obj.__module__ == name:
-                    found[f"{name}.{obj.__qualname__}"] = obj
+                        and obj.__module__ == name and path not in _NOT_DATA:
+                    found[path] = obj
         _KNOWN = found
     return _KNOWN
 

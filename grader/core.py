@@ -1,0 +1,144 @@
+"""Grading one submission: every stage of the rubric, each in a student process of its own.
+
+For each stage (a component) the student's component is loaded behind the student boundary
+(`mbot_lab.boundary`) with the grader's limits — as root the process runs as ``nobody`` without
+network; Landlock confines what it reads and writes where the kernel has it; memory, CPU and
+processes are limited — and every check of the stage runs with only that component the student's.
+Whatever the student's code does in a check (raise, hang, exit, die, print, return garbage) fails
+that check with the boundary's sentence, and the next check runs in a fresh process. Scores are
+computed here, from values the student's code returned; nothing it prints or writes counts.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from grader.checks import CHECKS, Context, Outcome
+from grader.rubric import Rubric, load_rubric
+from mbot_lab.boundary.sandbox import Limits, describe
+from mbot_lab.components import Registry
+from mbot_lab.errors import MbotLabError, StubNotImplemented
+
+__all__ = ["grade_submission", "grader_limits", "plain"]
+
+
+def grader_limits(rubric: Rubric) -> Limits:
+    limits = rubric.limits
+    return Limits(address_space=int(limits.get("memory_gib", 4) * 2**30),
+                  cpu_seconds=int(limits.get("stage_cpu_s", 900)),
+                  processes=int(limits.get("processes", 32)), file_size=64 * 2**20,
+                  unprivileged=True, landlock=True)
+
+
+def plain(value: Any) -> Any:
+    """`value` as strict JSON allows: numpy numbers as Python ones, NaN and ±∞ as None."""
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return str(value)
+
+
+def _run_check(fn: Callable[[Context], Outcome], ctx: Context) -> Outcome:
+    try:
+        return fn(ctx)
+    except StubNotImplemented as exc:
+        return Outcome(False, "not implemented", None, f"not implemented: {exc}")
+    except MbotLabError as exc:
+        return Outcome(False, "failed", None, str(exc))
+    except Exception as exc:  # the student's value could not be used by the check
+        return Outcome(False, "failed", None, f"the check could not use what the student's code "
+                       f"returned: {type(exc).__name__}: {exc}")
+
+
+def grade_submission(submission: Path, *, rubric: Rubric | None = None,
+                     stages: Sequence[str] | None = None, cases: Path | None = None,
+                     hidden: bool = True, progress: Callable[[str], None] | None = None) -> dict:
+    """Grade `submission` (a directory shaped like `assignments/`); the result as plain JSON data
+    (see the grader's README: score, max_score, stages.<name>.checks, isolation, wall_s)."""
+    rubric = rubric or load_rubric()
+    started = time.perf_counter()
+    names = list(stages) if stages else rubric.stages
+    unknown = [n for n in names if n not in rubric.stages_by_name]
+    if unknown:
+        raise MbotLabError(f"unknown stage {unknown[0]!r}; stages: {', '.join(rubric.stages)}")
+    limits = grader_limits(rubric)
+    timeout = float(rubric.limits.get("call_timeout_s", 20))
+    seed = int(rubric.limits.get("seed", 0))
+    cache: dict = {}
+    out: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="mbot-lab-grade-") as scratch:
+        for name in names:
+            stage = rubric.stage(name)
+            if progress:
+                progress(name)
+            t0 = time.perf_counter()
+            output = Path(scratch) / f"{name}.out"
+            registry = Registry(frozenset({name}), Path(submission), limits=limits,
+                                timeouts={name: timeout}, output=str(output))
+            problem = None
+            student = None
+            try:
+                student = registry.load(name)
+                if getattr(student, "copied", None):
+                    problem = (f"{name}: {', '.join(student.copied)} in the submission is the "
+                               "reference's own code, not the student's")
+            except StubNotImplemented as exc:
+                problem = f"not implemented: {exc}"
+            except MbotLabError as exc:
+                problem = str(exc)
+            checks = []
+            for rule in stage.checks:
+                if not hidden and rule.visibility != "visible":
+                    continue
+                if problem is not None:
+                    outcome = Outcome(False, "failed", None, problem)
+                else:
+                    ctx = Context(name, student, registry, rule.threshold, seed, cases, cache)
+                    outcome = _run_check(CHECKS[name][rule.id], ctx)
+                    student = registry.load(name)   # a fresh process after a failure
+                fraction = outcome.fraction if outcome.fraction is not None else float(outcome.passed)
+                feedback = outcome.feedback
+                if not outcome.passed and rule.hint:
+                    feedback = f"{feedback} Hint: {rule.hint}".strip()
+                checks.append(plain({
+                    "name": rule.name, "id": rule.id, "score": round(rule.points * fraction, 6),
+                    "max_score": rule.points, "passed": bool(outcome.passed), "value": outcome.value,
+                    "threshold": rule.threshold, "reference": outcome.reference,
+                    "feedback": feedback, "visibility": rule.visibility, "tags": [name]}))
+            registry.close()
+            printed = output.read_text(errors="replace")[:2000] if output.exists() else ""
+            out[name] = {"title": stage.title, "score": round(sum(c["score"] for c in checks), 6),
+                         "max_score": float(sum(c["max_score"] for c in checks)),
+                         "wall_s": time.perf_counter() - t0, "checks": checks, "output": printed}
+    score = round(sum(s["score"] for s in out.values()), 6)
+    return plain({"submission": str(submission), "score": score,
+                  "max_score": float(sum(s["max_score"] for s in out.values())),
+                  "isolation": describe(limits), "wall_s": time.perf_counter() - started,
+                  "stages": out, "leaderboard": _leaderboard(out), "error": None})
+
+
+def _leaderboard(stages: dict) -> dict:
+    def value(stage: str, check_id: str):
+        for c in stages.get(stage, {}).get("checks", []):
+            if c["id"] == check_id and isinstance(c["value"], (int, float)):
+                return c["value"]
+        return None
+
+    return {"pf_update_ratio": value("slam.particle_filter", "update_time_ratio"),
+            "planning_time_ratio": value("planning.astar", "planning_time_ratio"),
+            "slam_rmse_m": value("slam.particle_filter", "slam_replay")}

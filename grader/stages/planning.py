@@ -1,0 +1,205 @@
+"""Planning and exploration (report II.C, Tables VI and VII): obstacle distances, A* on the BotLab
+test set held to the path rules of `mbot_lab.planning.path_check` (start, goal, free space,
+connected cells without cut corners, the optimal cost), MovingAI optimality, planning time as a
+ratio to the reference on the same machine and run, pruning, frontiers, and the small-dungeon
+exploration (its own, heavy stage)."""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from grader.checks import Context, Outcome, check, compare_calls, differ, show
+from mbot_lab.paths import ASTAR
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+MOVINGAI = Path(ASTAR).parent / "movingai"
+
+
+def _random_grid(rng, shape=(30, 40), density=0.15) -> OccupancyGrid:
+    cells = np.where(rng.random(shape) < density, 100, -100).astype(np.int8)
+    cells[rng.random(shape) < 0.1] = 0
+    return OccupancyGrid(cells, -1.0, -0.75, 0.05)
+
+
+@check("planning.obstacle_distance", "obstacle_distances")
+def obstacle_distances(ctx: Context) -> Outcome:
+    rng = ctx.rng(1)
+    cases = [(f"random grid {i}", (_random_grid(rng),), {}) for i in range(4)]
+    cases.append(("the BotLab maze", (OccupancyGrid.read(Path(ASTAR) / "maze.map"),), {}))
+    return compare_calls(ctx, "obstacle_distances", cases, tol=1e-9)
+
+
+@check("planning.obstacle_distance", "distance_transform")
+def distance_transform(ctx: Context) -> Outcome:
+    rng = ctx.rng(2)
+    cases = [(f"random obstacles {i}", (rng.random((12, 17)) < 0.2, 0.05), {}) for i in range(4)]
+    cases.append(("a single obstacle cell", (np.eye(1, 25, 12, dtype=bool).reshape(5, 5), 1.0), {}))
+    return compare_calls(ctx, "distance_transform", cases, tol=1e-9)
+
+
+@check("planning.astar", "botlab_cases")
+def botlab_cases(ctx: Context) -> Outcome:
+    """The course's 27 A* cases: a path exactly when one exists, held to the path rules; the
+    fraction of cases that pass."""
+    from mbot_lab.experiments.plan_test import run_tests
+
+    report = run_tests(repeats=1, registry=ctx.registry)
+    failed = [c for c in report["cases"] if not c["passed"]]
+    fraction = report["passed"] / report["total"]
+    text = f"{report['passed']}/{report['total']} cases pass"
+    if failed:
+        c = failed[0]
+        why = c["problem"] or (f"no path ({c['reason']})" if c["should_exist"] else "found a path where none exists")
+        text += (f"; first failure: {c['grid']} #{c['case']} from {tuple(c['start'])} to "
+                 f"{tuple(c['goal'])}: the path {why}" if c["problem"] else
+                 f"; first failure: {c['grid']} #{c['case']} from {tuple(c['start'])} to {tuple(c['goal'])}: {why}")
+    return Outcome(not failed, fraction, 1.0, text, fraction=fraction)
+
+
+@check("planning.astar", "movingai_optimal")
+def movingai_optimal(ctx: Context) -> Outcome:
+    """`plan_cells` on MovingAI scenarios (octile, no corner cutting): the path length must be the
+    benchmark's optimum within 1e-6."""
+    from mbot_lab.planning.astar import path_length
+    from mbot_lab.planning.movingai import read_map, read_scenarios
+
+    scenarios = read_scenarios(MOVINGAI / "arena.map.scen")[:: 12]
+    blocked = read_map(MOVINGAI / "arena.map")
+    for s in scenarios:
+        start, goal = (s.start[1], s.start[0]), (s.goal[1], s.goal[0])   # (x, y) → (row, col)
+        cells = ctx.student.plan_cells(blocked, start, goal)
+        if cells is None:
+            return Outcome(False, "no path", s.optimal, f"plan_cells(arena, {start}, {goal}) found no "
+                           f"path; the optimum is {s.optimal:.4f} cells long")
+        length = path_length(cells)
+        if abs(length - s.optimal) > 1e-6:
+            return Outcome(False, length, s.optimal, f"plan_cells(arena, {start}, {goal}) returned a path of "
+                           f"{length:.6f} cells; the optimum is {s.optimal:.6f}")
+    return Outcome(True, f"{len(scenarios)} optimal", None, f"{len(scenarios)} MovingAI arena scenarios optimal")
+
+
+def _plan_times(registry, repeats: int = 5) -> dict[str, float]:
+    """Median µs of successful and of failed plans over the BotLab cases (Tables VI, VII)."""
+    from mbot_lab.experiments.plan_test import run_tests
+
+    report = run_tests(repeats=repeats, registry=registry)
+    out = {}
+    for key in ("successful", "failed"):
+        medians = [row["median"] for row in report[key].values() if row]
+        out[key] = statistics.median(medians) if medians else None
+    return out
+
+
+@check("planning.astar", "planning_time_ratio")
+def planning_time_ratio(ctx: Context) -> Outcome:
+    """Median planning time of successful attempts as a ratio to the reference's, both through the
+    student boundary (same process cost), on this machine in this run."""
+    student = _plan_times(ctx.registry)
+    reference = ctx.memo("plan_times", lambda: _plan_times(_reference_in_a_process(ctx, "planning.astar")))
+    ratio = student["successful"] / reference["successful"] if student["successful"] and reference["successful"] else None
+    limit = ctx.threshold or 20.0
+    return Outcome(ratio is not None and ratio <= limit, ratio, 1.0,
+                   f"successful plans: median {student['successful']:.0f} µs, the reference's "
+                   f"{reference['successful']:.0f} µs (ratio {ratio:.2f}, limit {limit:g})"
+                   if ratio is not None else "no successful plan to time")
+
+
+def _reference_in_a_process(ctx: Context, component: str):
+    """A registry whose `component` is the reference, run behind the same boundary as the
+    student's (a copy in a scratch submission), so a timing ratio compares like with like."""
+    import shutil
+    import tempfile
+
+    from mbot_lab.components import Registry, reference_module
+
+    root = Path(ctx.memo("reference_submission", lambda: tempfile.mkdtemp(prefix="mbot-lab-reference-")))
+    target = root / Path(*component.split(".")).with_suffix(".py")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(reference_module(component).__file__, target)
+    return Registry(frozenset({component}), root, limits=ctx.registry.limits)
+
+
+@check("planning.pruning", "prune_rules")
+def prune_rules(ctx: Context) -> Outcome:
+    """Prune the reference's unpruned paths of the maze cases: same first and last pose, fewer
+    poses, every segment in free space."""
+    from dataclasses import replace
+
+    from mbot_lab.planning.astar import Planner, PlannerParams
+    from mbot_lab.planning.botlab_cases import read_cases
+
+    grid = OccupancyGrid.read(Path(ASTAR) / "maze.map")
+    planner = Planner(grid, replace(PlannerParams(), prune=False))
+    checked = 0
+    for case in read_cases("maze"):
+        result = planner.plan(case.start, case.goal)
+        if not result.ok:
+            continue
+        pruned = ctx.student.prune_path(result.poses, planner.blocked, grid)
+        checked += 1
+        if not np.allclose(pruned[0, :2], result.poses[0, :2]) or not np.allclose(pruned[-1, :2], result.poses[-1, :2]):
+            return Outcome(False, "ends moved", None, "prune_path must keep the first and the last pose")
+        if len(pruned) >= len(result.poses) and len(result.poses) > 2:
+            return Outcome(False, f"{len(pruned)} of {len(result.poses)} poses", None,
+                           "prune_path removed no pose from a path of "
+                           f"{len(result.poses)} cells")
+        for a, b in zip(pruned[:-1], pruned[1:]):
+            if not ctx.reference.segment_is_clear(a[:2], b[:2], planner.blocked, grid):
+                return Outcome(False, "cuts through a wall", None,
+                               f"prune_path joined {show(a[:2])} to {show(b[:2])} across a blocked cell")
+    return Outcome(True, f"{checked} paths", None, f"{checked} maze paths pruned within the rules")
+
+
+@check("planning.pruning", "segment_is_clear")
+def segment_is_clear(ctx: Context) -> Outcome:
+    rng = ctx.rng(3)
+    grid = _random_grid(rng, density=0.05)
+    blocked = grid.cells > 0
+    cases = [(f"random segment {i}", (rng.uniform([-1, -0.75], [0.95, 0.7]),
+                                      rng.uniform([-1, -0.75], [0.95, 0.7]), blocked, grid), {})
+             for i in range(25)]
+    return compare_calls(ctx, "segment_is_clear", cases)
+
+
+@check("planning.frontiers", "frontier_mask")
+def frontier_mask(ctx: Context) -> Outcome:
+    rng = ctx.rng(4)
+    cases = [(f"random map {i}", (_random_grid(rng, density=0.1),), {}) for i in range(4)]
+    return compare_calls(ctx, "frontier_mask", cases)
+
+
+@check("planning.frontiers", "find_frontiers")
+def find_frontiers(ctx: Context) -> Outcome:
+    rng = ctx.rng(5)
+    for i in range(4):
+        grid = _random_grid(rng, density=0.08)
+        got = sorted((f.size, round(f.centroid[0], 6), round(f.centroid[1], 6))
+                     for f in ctx.student.find_frontiers(grid))
+        want = sorted((f.size, round(f.centroid[0], 6), round(f.centroid[1], 6))
+                      for f in ctx.reference.find_frontiers(grid))
+        if got != want:
+            return Outcome(False, f"{len(got)} frontiers", len(want),
+                           f"find_frontiers on random map {i} found {len(got)} frontiers "
+                           f"(sizes {[g[0] for g in got][:8]}); expected {len(want)} (sizes "
+                           f"{[w[0] for w in want][:8]}), 8-connected groups of frontier cells")
+    return Outcome(True, "same frontiers")
+
+
+@check("planning.exploration", "small_dungeon")
+def small_dungeon(ctx: Context) -> Outcome:
+    """The course's exploration task on the simulator: explore small-dungeon and return home."""
+    from mbot_lab.planning.explore_sim import run_exploration
+
+    result = run_exploration("small-dungeon", seed=ctx.seed, time_limit_s=1200.0, registry=ctx.registry)
+    explored, home = result["explored_fraction"], result["return_error_m"]
+    limit_explored, limit_home = ctx.threshold or (0.95, 0.05)
+    fraction = 0.5 * (explored >= limit_explored) + 0.5 * (home <= limit_home and result["state"] == "completed")
+    return Outcome(fraction == 1.0, round(explored, 3), None,
+                   f"explored {explored:.1%} of small-dungeon (limit {limit_explored:.0%}), back "
+                   f"within {home:.3f} m of the start (limit {limit_home} m), final state "
+                   f"{result['state']}: {result['reason']}", fraction=fraction)

@@ -1,0 +1,73 @@
+"""Replay scoring (report Table V): mapping, action-only, localization or SLAM on a recorded log,
+scored against the log's truth channel.
+
+``replay_log(log, mode=…, registry=…)`` runs the SLAM node over the log as fast as it goes and
+returns the estimate (one pose per scan), the RMSE raw and after the best SE(2) alignment and time
+offset (`mbot_lab.metrics.score_trajectory`), the map, and the wall time per scan. The truth is
+read here, from the log; the components see only what the node gives them.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mbot_lab import messages as m
+from mbot_lab.bus import Bus
+from mbot_lab.components import REFERENCE, Registry
+from mbot_lab.config import load_robot_config
+from mbot_lab.metrics import score_trajectory
+
+__all__ = ["replay_log", "trajectory", "LOG_PREFIX"]
+
+LOG_PREFIX = "LOG/"   # the log's own SLAM channels are replayed under this prefix
+
+
+def trajectory(events, channel: str) -> np.ndarray:
+    """(K, 4) [utime, x, y, θ] of a pose channel of decoded log events."""
+    rows = [(u, msg.x, msg.y, msg.theta) for u, ch, msg in events if ch == channel]
+    return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def replay_log(log: str | Path, *, mode: str = "slam", registry: Registry = REFERENCE,
+               particles: int = 1000, seed: int = 0, truth: str = m.TRUE_POSE, grid=None,
+               preset_name: str | None = None, sensor=None) -> dict:
+    """Replay `log` in `mode` with the registry's components; see the module docstring.
+
+    Returns {"scans", "estimate" (K, 4), "rmse" ({raw, aligned} dicts or None), "time_offset_s",
+    "wall_s", "ms_per_scan", "grid", "preset"}.
+    """
+    from mbot_lab.commands.replay import detect_preset
+    from mbot_lab.slam.sensor_model import SensorParams
+    from mbot_lab.slam.slam_node import SlamConfig, SlamNode
+    from mbot_lab.sources.replay import ReplaySource
+
+    source = ReplaySource(log, exclude=(m.SLAM_MAP, m.SLAM_PARTICLES),
+                          remap={m.SLAM_POSE: LOG_PREFIX + m.SLAM_POSE})
+    robot = load_robot_config(None, preset_name=preset_name or detect_preset(source))
+    channels = {ch for _, ch, _ in source.events}
+    odometry = next((c for c in (m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY) if c in channels), m.ODOMETRY)
+    config = SlamConfig(mode=mode, particles=particles, seed=seed,
+                        pose_channel=LOG_PREFIX + m.SLAM_POSE, odometry_channel=odometry,
+                        sensor=sensor or SensorParams(), use_gyro=m.MBOT_IMU in channels,
+                        publish_particles=False)
+    node = SlamNode(config, robot=robot, registry=registry, grid=grid)
+    bus = Bus()
+    node.attach(bus)
+    source.attach(bus)
+    started = time.perf_counter()
+    source.run()
+    node.flush()
+    wall = time.perf_counter() - started
+    estimate = node.poses
+    reference = trajectory(source.events, truth)
+    result = {"scans": node.scans, "estimate": estimate, "rmse": None, "time_offset_s": None,
+              "wall_s": wall, "ms_per_scan": wall / max(node.scans, 1) * 1e3, "grid": node.grid,
+              "preset": robot.name}
+    if reference.shape[0] >= 2 and estimate.shape[0] > 2:
+        score = score_trajectory(estimate, reference)
+        result.update(rmse={"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},
+                      time_offset_s=score.time_offset_s)
+    return result
