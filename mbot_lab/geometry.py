@@ -17,6 +17,23 @@ def wrap_angle(theta):
     return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
+def relative_poses(poses, origin) -> np.ndarray:
+    """(N, 3) poses [x, y, θ] expressed in the frame of `origin` (3,): origin⁻¹ ⊕ pose, θ wrapped.
+
+    The pose difference in the robot frame (what odometry moved between two samples, or a route
+    seen from its start): rotate the world-frame offset by −θ_origin::
+
+        x' =  cos θ₀ · (x − x₀) + sin θ₀ · (y − y₀)
+        y' = −sin θ₀ · (x − x₀) + cos θ₀ · (y − y₀)
+        θ' = wrap(θ − θ₀)
+    """
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    x0, y0, t0 = (float(v) for v in origin)
+    c, s = math.cos(t0), math.sin(t0)
+    dx, dy = poses[:, 0] - x0, poses[:, 1] - y0
+    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(poses[:, 2] - t0)])
+
+
 @dataclass(frozen=True, slots=True)
 class Pose2D:
     """A pose in the plane: x [m], y [m], theta [rad], stamped with utime [µs] when it is a message."""
@@ -46,3 +63,8 @@ class Pose2D:
             wrap_angle(self.theta + delta.theta),
             delta.utime or self.utime,
         )
+
+    def relative_to(self, origin: "Pose2D") -> "Pose2D":
+        """This pose seen from `origin`, in origin's frame (origin⁻¹ ⊕ self, `relative_poses`):
+        the inverse of `compose`, ``origin.compose(pose.relative_to(origin)) ≈ pose``."""
+        return Pose2D.from_array(relative_poses(self.as_array(), origin.as_array())[0], self.utime)

@@ -16,7 +16,6 @@ Example:
 from __future__ import annotations
 
 import math
-import time
 from typing import Any, Callable
 
 import numpy as np
@@ -28,6 +27,7 @@ from mbot_lab.config import RobotConfig
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
+from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
 
 TELEOP_PERIOD_US = 100_000        # teleop commands are repeated at 10 Hz (the Pico's watchdog is 1 s)
 #: The pose the motion controller follows: each odometry pose carried into the map frame by the
@@ -111,8 +111,6 @@ class Stack:
             defaults, tuned on the W18 logs; `sim_sensor_params()` is the simulator's).
     """
 
-    MODES = ("slam", "localization", "mapping", "action")
-
     def __init__(self, bus: Bus, robot: RobotConfig, registry: Registry = REFERENCE, *,
                  mode: str = "slam", grid: OccupancyGrid | None = None, particles: int = 300,
                  seed: int = 0, start=(0.0, 0.0, 0.0), truth_channel: str = m.TRUE_POSE,
@@ -126,7 +124,6 @@ class Stack:
         self.task = "idle"
         self.task_reason = ""
         self.goal: tuple[float, float] | None = None
-        self.last_update_ms: float | None = None
         self.pose: Pose2D | None = None
         self.latest_map: OccupancyGrid | None = grid
         self._teleop: tuple[float, float] | None = None
@@ -162,12 +159,15 @@ class Stack:
         return self._mode if self._slam_bus is None or self._slam_bus.enabled else f"{self._mode} (off)"
 
     @property
+    def last_update_ms(self) -> float | None:
+        """The SLAM node's time for its last scan [ms]."""
+        return None if self.slam is None else self.slam.last_update_ms
+
+    @property
     def display_map(self) -> OccupancyGrid | None:
         return self.latest_map
 
     def _build_slam(self, mode: str, grid: OccupancyGrid | None) -> None:
-        from mbot_lab.slam.slam_node import SlamConfig, SlamNode
-
         if self._slam_bus is not None:
             self._slam_bus.close()
         if mode == "localization" and grid is None:
@@ -179,27 +179,19 @@ class Stack:
                             start=start, sensor=self.sensor_params, action=self.action_params)
         self._slam_bus = _GuardedBus(self.bus, lambda exc: self._node_failed("SLAM", exc))
         node = SlamNode(config, self.robot, self.registry, grid=grid.copy() if grid is not None else None)
-        process = node.process
-
-        def timed(scan):
-            t0 = time.perf_counter()
-            process(scan)
-            self.last_update_ms = (time.perf_counter() - t0) * 1e3
-
-        node.process = timed
         node.attach(self._slam_bus)
         self.slam = node
         self._mode = mode
 
     def set_mode(self, mode: str) -> None:
-        if mode not in self.MODES:
-            raise MbotLabError(f"unknown SLAM mode {mode!r}; modes: {', '.join(self.MODES)}")
+        if mode not in MODES:
+            raise MbotLabError(f"unknown SLAM mode {mode!r}; modes: {', '.join(MODES)}")
         grid = self.latest_map if mode != "mapping" else None
         self._build_slam(mode, grid)
         self.on_event(f"SLAM mode: {mode}")
 
     def cycle_mode(self) -> None:
-        self.set_mode(self.MODES[(self.MODES.index(self._mode) + 1) % len(self.MODES)])
+        self.set_mode(MODES[(MODES.index(self._mode) + 1) % len(MODES)])
 
     def _on_pose(self, pose: Pose2D) -> None:
         self.pose = pose

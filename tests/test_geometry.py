@@ -33,3 +33,19 @@ def test_compose_moves_in_the_pose_frame(theta, dx, dy):
     forward = pose.compose(Pose2D(1.0, 0.0, 0.0))
     heading = math.atan2(forward.y - pose.y, forward.x - pose.x)
     assert abs(wrap_angle(heading - theta)) < 1e-6
+
+
+@given(angles, angles, st.floats(-5, 5), st.floats(-5, 5))
+def test_relative_to_inverts_compose(theta, turn, dx, dy):
+    origin = Pose2D(1.0, -2.0, wrap_angle(theta))
+    delta = Pose2D(dx, dy, wrap_angle(turn))
+    recovered = origin.compose(delta).relative_to(origin)
+    assert math.isclose(recovered.x, dx, abs_tol=1e-9) and math.isclose(recovered.y, dy, abs_tol=1e-9)
+    assert abs(wrap_angle(recovered.theta - delta.theta)) < 1e-9
+
+
+def test_relative_to_sees_a_pose_ahead_on_the_origins_x_axis():
+    origin = Pose2D(1.0, 1.0, math.pi / 2)
+    ahead = Pose2D(1.0, 3.0, -math.pi)
+    seen = ahead.relative_to(origin)
+    assert (round(seen.x, 12), round(seen.y, 12), round(seen.theta, 12)) == (2.0, 0.0, round(math.pi / 2, 12))

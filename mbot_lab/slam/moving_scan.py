@@ -15,6 +15,10 @@ period ``(utime − period, utime]`` where the period is the gap to the previous
 staff SLAM of those logs stamps its pose at the scan's last beam, i.e. utime is the end of the
 revolution). Beams at or below the minimum range are dropped (no return); beams at or beyond the
 maximum range are kept as *misses* (free space up to the maximum range, no hit).
+
+`ScanTiming` holds one lidar's timing for the SLAM node: the time a scan's pose is estimated for
+(`ScanTiming.scan_time`) and the revolution each scan's beams are spread over (`ScanTiming.beams`,
+and `ScanTiming.first_beams` for the first scan, which has no previous scan pose).
 """
 
 from __future__ import annotations
@@ -23,10 +27,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbot_lab.geometry import wrap_angle
+from typing import Callable
+
+from mbot_lab.geometry import Pose2D, wrap_angle
 from mbot_lab.messages import LidarScan
 
-__all__ = ["MovingScan", "beam_times", "interpolate_pose", "moving_scan", "to_local"]
+__all__ = ["MovingScan", "ScanTiming", "beam_times", "interpolate_pose", "moving_scan", "to_local"]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -109,3 +115,69 @@ def to_local(beams: MovingScan, pose) -> tuple[np.ndarray, np.ndarray]:
     origins = (beams.origins[:, :2] - (x, y)) @ rot.T
     endpoints = (beams.endpoints - (x, y)) @ rot.T
     return origins, endpoints
+
+
+class ScanTiming:
+    """One lidar's scan timing: when a scan's pose is estimated, and over which revolution its beams
+    are spread before the moving-scan correction.
+
+    Args:
+        lidar: the robot's `mbot_lab.config.LidarConfig` (rate_hz [Hz], angle_sign, min_range and
+            max_range [m], latency_s [s]).
+        correction: the moving-scan correction to apply (the mapping component's `moving_scan`).
+        latency: subtract the lidar's stamping latency from degenerate stamps; False when the poses
+            come from a channel that already belongs with each stamp (a log's own SLAM).
+    """
+
+    def __init__(self, lidar, correction: Callable[..., MovingScan] = moving_scan, *,
+                 latency: bool = True):
+        self.lidar = lidar
+        self.correction = correction
+        self.period_us = 1.0e6 / lidar.rate_hz        # one revolution [µs]
+        self._longest_gap_us = 3.0e6 / lidar.rate_hz  # beyond: scans were lost, use one revolution
+        self._latency_us = int(round(lidar.latency_s * 1e6)) if latency else 0
+
+    def scan_time(self, scan: LidarScan) -> LidarScan:
+        """The scan re-stamped at the end of its revolution, the time its pose is estimated for.
+
+        With real per-beam times (the simulator, the RPLidar driver) that is the last beam's time;
+        with degenerate ones (the W18 logs) the utime, less the lidar's stamping latency.
+        """
+        times = np.asarray(scan.times, dtype=np.int64)
+        latency = self._latency_us
+        end = scan.utime
+        if times.size and times.shape == scan.ranges.shape and \
+                times.max() - times.min() >= 0.25e6 / self.lidar.rate_hz:
+            end, latency = int(times.max()), 0  # real beam times are on the robot's clock already
+        if end == scan.utime and latency == 0:
+            return scan
+        return LidarScan(end - latency, scan.ranges, scan.thetas, times - latency, scan.intensities)
+
+    def beams(self, scan: LidarScan, prev_utime: int | None, prev_pose, pose) -> MovingScan:
+        """The beams of `scan`, moving from `prev_pose` (the previous scan's, at `prev_utime`) to
+        `pose`; the revolution is the gap to the previous scan unless that is implausible."""
+        period = None if prev_utime is None else float(scan.utime - prev_utime)
+        if period is None or period <= 0 or period > self._longest_gap_us:
+            period = self.period_us
+        return self._correct(scan, prev_pose, scan.utime - int(period), pose, period)
+
+    def first_beams(self, scan: LidarScan, poses, odometry, pose) -> MovingScan:
+        """The first scan's beams: there is no previous scan pose, so the motion during the
+        revolution comes from `poses` (a `mbot_lab.slam.pose_buffer.PoseBuffer` of the odometry or
+        pose channel) at its start, carried onto `pose`: pose ⊕ (odometry⁻¹ ⊕ odometry_start).
+        A robot that is already turning when the first scan arrives would otherwise seed the map
+        with a smeared, rotated first scan, and every later estimate inherits that heading error."""
+        begin = int(scan.utime - self.period_us)
+        if poses.first_utime is None:
+            return self.beams(scan, None, pose, pose)
+        # (before the first odometry sample, the first sample: the robot starts at rest)
+        start = Pose2D.from_array(poses.at(max(begin, poses.first_utime)))
+        moved = start.relative_to(Pose2D.from_array(odometry))
+        start_pose = Pose2D.from_array(pose).compose(moved).as_array()
+        return self._correct(scan, start_pose, begin, pose, self.period_us)
+
+    def _correct(self, scan, prev_pose, prev_utime, pose, period_us) -> MovingScan:
+        lidar = self.lidar
+        return self.correction(scan, prev_pose, prev_utime, pose, angle_sign=lidar.angle_sign,
+                               min_range=lidar.min_range, max_range=lidar.max_range,
+                               period_us=period_us)

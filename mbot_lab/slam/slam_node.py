@@ -24,9 +24,9 @@ Components come from a `mbot_lab.components.Registry` (default: the reference im
 
 from __future__ import annotations
 
-import bisect
+import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -35,23 +35,42 @@ from mbot_lab.bus import Bus
 from mbot_lab.components import REFERENCE, Registry
 from mbot_lab.config import RobotConfig, preset
 from mbot_lab.geometry import Pose2D
-from mbot_lab.slam.moving_scan import interpolate_pose, to_local
+from mbot_lab.slam.moving_scan import ScanTiming, to_local
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
+from mbot_lab.slam.pose_buffer import PoseBuffer
+
+if TYPE_CHECKING:  # the parameter types of the reference components; a registry supplies the code
+    from mbot_lab.slam.action_model import ActionParams
+    from mbot_lab.slam.mapping import MappingParams
+    from mbot_lab.slam.sensor_model import SensorParams
 
 __all__ = ["MODES", "SlamConfig", "SlamNode", "PoseBuffer"]
 
-MODES = ("mapping", "action", "localization", "slam")
+#: The modes, in the order the TUI cycles through them.
+MODES = ("slam", "localization", "mapping", "action")
 
 
 @dataclass
 class SlamConfig:
-    """mode: one of MODES; particles, seed; pose_channel: the poses of ``mapping`` mode;
-    odometry_channel: ODOMETRY (poses) or MBOT_ENCODERS (ticks, integrated here by the
-    odometry.gyrodometry component with MBOT_IMU, or odometry.odometry when use_gyro is False); start: (3,)
-    known start pose or "uniform" (localization over the map's free space); init_std: spread of
-    the particles around a known start; map_size_m / meters_per_cell: the new map of mapping modes;
-    map_every: publish SLAM_MAP every k scans; action / sensor / mapping: the components' parameter
-    dataclasses (None: their defaults)."""
+    """What the SLAM node runs.
+
+    Args:
+        mode: one of MODES.
+        particles: N of the particle filter.
+        seed: seed of the filter's Generator.
+        pose_channel: the poses of ``mapping`` mode.
+        odometry_channel: ODOMETRY (poses) or MBOT_ENCODERS (ticks, integrated here by the
+            odometry.gyrodometry component with MBOT_IMU, or odometry.odometry without the gyro).
+        use_gyro: integrate MBOT_ENCODERS with the gyro (MBOT_IMU).
+        start: known start pose (x [m], y [m], θ [rad]), or "uniform" (localization over the
+            map's free space).
+        init_std: spread of the particles around a known start (x [m], y [m], θ [rad]).
+        map_size_m: side of the new map of the modes that map [m].
+        meters_per_cell: its resolution [m].
+        map_every: publish SLAM_MAP every k scans (0: only at flush).
+        publish_particles: publish SLAM_PARTICLES every scan (filter modes).
+        action, sensor, mapping: the components' parameters (None: their defaults).
+    """
 
     mode: str = "slam"
     particles: int = 1000
@@ -59,51 +78,28 @@ class SlamConfig:
     pose_channel: str = m.SLAM_POSE
     odometry_channel: str = m.ODOMETRY
     use_gyro: bool = True
-    start: Any = (0.0, 0.0, 0.0)
+    start: Sequence[float] | str = (0.0, 0.0, 0.0)
     init_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     map_size_m: float = 10.0
     meters_per_cell: float = 0.05
     map_every: int = 5
     publish_particles: bool = True
-    action: Any = None
-    sensor: Any = None
-    mapping: Any = None
+    action: ActionParams | None = None
+    sensor: SensorParams | None = None
+    mapping: MappingParams | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"unknown SLAM mode {self.mode!r}; modes: {', '.join(MODES)}")
 
 
-class PoseBuffer:
-    """Time-stamped poses (arriving in utime order) and their interpolation (θ wrapped)."""
-
-    def __init__(self) -> None:
-        self.utimes: list[int] = []
-        self.poses: list[tuple[float, float, float]] = []
-
-    def add(self, utime: int, pose) -> None:
-        if self.utimes and utime < self.utimes[-1]:
-            return  # out of order: keep the buffer monotonic
-        self.utimes.append(int(utime))
-        self.poses.append((float(pose[0]), float(pose[1]), float(pose[2])))
-
-    @property
-    def last_utime(self) -> int | None:
-        return self.utimes[-1] if self.utimes else None
-
-    def at(self, utime: int) -> np.ndarray | None:
-        """(3,) pose at `utime`, None before the first pose; clamped to the last pose after it."""
-        if not self.utimes or utime < self.utimes[0]:
-            return None
-        i = bisect.bisect_right(self.utimes, utime)
-        if i >= len(self.utimes):
-            return np.array(self.poses[-1])
-        t0, t1 = self.utimes[i - 1], self.utimes[i]
-        return interpolate_pose([utime], t0, self.poses[i - 1], t1, self.poses[i])[0]
-
-
 class SlamNode:
     """Mapping / MCL / SLAM on a bus. See the module docstring for the modes and channels.
+
+    Which steps a scan goes through is decided here, once, from the mode: where the pose comes
+    from (the pose channel, or the filter with or without the sensor model), whether the map is
+    updated, and whether the pose is published. ``last_update_ms`` is the time of the last scan's
+    update [ms] (the TUI shows it).
 
     Args:
         config: SlamConfig.
@@ -116,10 +112,11 @@ class SlamNode:
                  registry: Registry = REFERENCE, grid: OccupancyGrid | None = None):
         self.config = config
         self.robot = robot or preset("mbot-classic")
+        mode = config.mode
         self.mapping = registry.load("slam.mapping")
         self.sensor_model = registry.load("slam.sensor_model")
         pf = registry.load("slam.particle_filter")
-        if config.mode == "localization" and grid is None:
+        if mode == "localization" and grid is None:
             raise ValueError("localization mode needs a map")
         if grid is None:
             grid = OccupancyGrid.empty(config.map_size_m, config.map_size_m, config.meters_per_cell)
@@ -127,7 +124,7 @@ class SlamNode:
         self.mapping_params = config.mapping or self.mapping.MappingParams()
         self.rng = np.random.default_rng(config.seed)
         self.filter = None
-        if config.mode != "mapping":
+        if mode != "mapping":
             params = pf.FilterParams(particles=config.particles, init_std=tuple(config.init_std),
                                      action=config.action, sensor=config.sensor)
             self.filter = pf.ParticleFilter(registry.load("slam.action_model"), self.sensor_model,
@@ -145,6 +142,15 @@ class SlamNode:
                 self._dead_reckoning = registry.load("odometry.gyrodometry").Gyrodometry(self.robot)
             else:
                 self._dead_reckoning = registry.load("odometry.odometry").Odometry(self.robot)
+        # The mode's steps. In mapping mode the pose channel stands in for the odometry, and its
+        # poses already belong with each scan's stamp (no lidar latency to take off).
+        self._motion = self.poses_in if mode == "mapping" else self.odometry
+        self.timing = ScanTiming(self.robot.lidar, self.mapping.moving_scan, latency=mode != "mapping")
+        self._estimate = {"mapping": self._pose_from_channel, "action": self._pose_from_motion,
+                          "localization": self._pose_from_scan, "slam": self._pose_from_scan}[mode]
+        self._maps = mode != "localization"
+        # (mapping from the bus's own SLAM_POSE must not feed its poses back to itself)
+        self._publishes_pose = not (mode == "mapping" and config.pose_channel == m.SLAM_POSE)
         self._pending: list[m.LidarScan] = []
         self._prev: tuple[int, np.ndarray, np.ndarray] | None = None  # (utime, odometry, pose)
         self._map_version = 0
@@ -152,6 +158,7 @@ class SlamNode:
         self._field = None
         self.trajectory: list[tuple[int, float, float, float]] = []
         self.scans = 0
+        self.last_update_ms: float | None = None
 
     # -- wiring -----------------------------------------------------------------------------------
 
@@ -174,7 +181,7 @@ class SlamNode:
     # -- inputs -----------------------------------------------------------------------------------
 
     def on_scan(self, scan: m.LidarScan) -> None:
-        self._pending.append(self.scan_time(scan))
+        self._pending.append(self.timing.scan_time(scan))
         self._drain(final=False)
 
     def on_odometry(self, pose: Pose2D) -> None:
@@ -195,13 +202,9 @@ class SlamNode:
         self._drain(final=True)
         self._publish(m.SLAM_MAP, self.grid.copy())
 
-    def _ready_until(self) -> int | None:
-        source = self.poses_in if self.config.mode == "mapping" else self.odometry
-        return source.last_utime
-
     def _drain(self, final: bool) -> None:
         while self._pending:
-            until = self._ready_until()
+            until = self._motion.last_utime
             scan = self._pending[0]
             if not final and (until is None or until < scan.utime):
                 return
@@ -210,108 +213,61 @@ class SlamNode:
 
     # -- one scan ---------------------------------------------------------------------------------
 
-    def _beams(self, scan, prev_utime, prev_pose, pose):
-        lidar = self.robot.lidar
-        period = None if prev_utime is None else float(scan.utime - prev_utime)
-        if period is None or period <= 0 or period > 3.0e6 / lidar.rate_hz:
-            period = 1.0e6 / lidar.rate_hz
-        return self.mapping.moving_scan(scan, prev_pose, scan.utime - int(period), pose,
-                                        angle_sign=lidar.angle_sign, min_range=lidar.min_range,
-                                        max_range=lidar.max_range, period_us=period)
+    def process(self, scan: m.LidarScan) -> None:
+        """Estimate the pose at this (re-stamped, `ScanTiming.scan_time`) scan, update the map
+        (modes that map) and publish; the pose published is the robot's at the end of the
+        revolution. A scan before the first odometry (or channel pose) is skipped."""
+        started = time.perf_counter()
+        odometry = self._motion.at(scan.utime)
+        if odometry is not None:
+            pose = self._estimate(scan, odometry)
+            if self._maps:
+                self._update_map(scan, odometry, pose)
+            self._prev = (scan.utime, np.asarray(odometry, dtype=float), np.asarray(pose, dtype=float))
+            self.scans += 1
+            self.trajectory.append((int(scan.utime), float(pose[0]), float(pose[1]), float(pose[2])))
+            self._publish_outputs(scan.utime, pose)
+        self.last_update_ms = (time.perf_counter() - started) * 1e3
 
-    def _first_beams(self, scan, odometry, pose):
-        """The first scan's beams: there is no previous scan pose, so the motion during the
-        revolution comes from the odometry (or pose channel) at its start, carried onto `pose`
-        (pose ⊕ odometry_end⁻¹ ⊕ odometry_start). A robot that is already turning when the first
-        scan arrives would otherwise seed the map with a smeared, rotated first scan, and every
-        later estimate inherits that heading error (the map is built from them)."""
-        period = 1.0e6 / self.robot.lidar.rate_hz
-        source = self.poses_in if self.config.mode == "mapping" else self.odometry
-        begin = int(scan.utime - period)
-        if source.last_utime is None:
-            return self._beams(scan, None, pose, pose)
-        # (before the first odometry sample, the first sample: the robot starts at rest)
-        start_odometry = source.at(max(begin, source.utimes[0]))
-        if start_odometry is None:
-            return self._beams(scan, None, pose, pose)
-        x0, y0, t0 = (float(v) for v in odometry)
-        dx, dy = float(start_odometry[0]) - x0, float(start_odometry[1]) - y0
-        c, s = np.cos(t0), np.sin(t0)
-        relative = Pose2D(c * dx + s * dy, -s * dx + c * dy, float(start_odometry[2]) - t0)
-        start_pose = Pose2D.from_array(pose).compose(relative).as_array()
-        return self.mapping.moving_scan(scan, start_pose, begin, pose,
-                                        angle_sign=self.robot.lidar.angle_sign,
-                                        min_range=self.robot.lidar.min_range,
-                                        max_range=self.robot.lidar.max_range, period_us=period)
+    def _pose_from_channel(self, scan, odometry) -> np.ndarray:
+        return odometry   # mapping: the pose channel's pose at the scan
+
+    def _pose_from_motion(self, scan, odometry) -> np.ndarray:
+        if self._prev is None:
+            return self.filter.pose.copy()
+        return np.array(self.filter.update(self._prev[1], odometry, None, None))
+
+    def _pose_from_scan(self, scan, odometry) -> np.ndarray:
+        if self._prev is None:
+            return self.filter.pose.copy()
+        prev_utime, prev_odometry, _ = self._prev
+        beams = self.timing.beams(scan, prev_utime, prev_odometry, odometry)
+        endpoints = to_local(beams, odometry)[1]
+        return np.array(self.filter.update(prev_odometry, odometry, endpoints, self._score_field()))
+
+    def _update_map(self, scan, odometry, pose) -> None:
+        if self._prev is None:
+            beams = self.timing.first_beams(scan, self._motion, odometry, pose)
+        else:
+            beams = self.timing.beams(scan, self._prev[0], self._prev[2], pose)
+        self.mapping.update_map(self.grid, beams, self.mapping_params)
+        self.grid.utime = scan.utime
+        self._map_version += 1
+
+    def _publish_outputs(self, utime: int, pose) -> None:
+        if self._publishes_pose:
+            self._publish(m.SLAM_POSE, Pose2D.from_array(pose, utime))
+        if self.filter is not None and self.config.publish_particles:
+            self._publish(m.SLAM_PARTICLES, m.Particles(utime, self.filter.particles,
+                                                        self.filter.weights, self.filter.parents))
+        if self._maps and self.config.map_every > 0 and self.scans % self.config.map_every == 0:
+            self._publish(m.SLAM_MAP, self.grid.copy())
 
     def _score_field(self):
         if self._field_version != self._map_version or self._field is None:
             self._field = self.sensor_model.build_field(self.grid, self.filter.sensor_params)
             self._field_version = self._map_version
         return self._field
-
-    def scan_time(self, scan: m.LidarScan) -> m.LidarScan:
-        """The scan re-stamped at the end of its revolution, the time its pose is estimated for.
-
-        With real per-beam times (the simulator, the RPLidar driver) that is the last beam's time;
-        with degenerate ones (the W18 logs) the utime, less the lidar's stamping latency — except
-        in mapping mode, where the pose channel (a log's own SLAM) already gives the pose that
-        belongs with each scan's stamp.
-        """
-        lidar = self.robot.lidar
-        times = np.asarray(scan.times, dtype=np.int64)
-        latency = 0 if self.config.mode == "mapping" else int(round(lidar.latency_s * 1e6))
-        end = scan.utime
-        if times.size and times.shape == scan.ranges.shape and \
-                times.max() - times.min() >= 0.25e6 / lidar.rate_hz:
-            end, latency = int(times.max()), 0  # real beam times are on the robot's clock already
-        if end == scan.utime and latency == 0:
-            return scan
-        return m.LidarScan(end - latency, scan.ranges, scan.thetas, times - latency, scan.intensities)
-
-    def process(self, scan: m.LidarScan) -> None:
-        """Estimate the pose at this (re-stamped, `scan_time`) scan, update the map (modes that
-        map) and publish; the pose published is the robot's at the end of the revolution."""
-        mode = self.config.mode
-        if mode == "mapping":
-            pose = self.poses_in.at(scan.utime)
-            if pose is None:
-                return  # no pose yet (the log's SLAM starts late)
-            odometry = pose
-        else:
-            odometry = self.odometry.at(scan.utime)
-            if odometry is None:
-                return
-        prev = self._prev
-        if mode != "mapping":
-            if prev is None:
-                pose = self.filter.pose.copy()
-            else:
-                endpoints = None
-                if mode in ("localization", "slam"):
-                    beams = self._beams(scan, prev[0], prev[1], odometry)
-                    endpoints = to_local(beams, odometry)[1]
-                pose = np.array(self.filter.update(prev[1], odometry, endpoints,
-                                                   self._score_field() if endpoints is not None else None))
-        if mode != "localization":
-            if prev is None:
-                beams = self._first_beams(scan, odometry, pose)
-            else:
-                beams = self._beams(scan, prev[0], prev[2], pose)
-            self.mapping.update_map(self.grid, beams, self.mapping_params)
-            self.grid.utime = scan.utime
-            self._map_version += 1
-        self._prev = (scan.utime, np.asarray(odometry, dtype=float), np.asarray(pose, dtype=float))
-        self.scans += 1
-        self.trajectory.append((int(scan.utime), float(pose[0]), float(pose[1]), float(pose[2])))
-        if not (mode == "mapping" and self.config.pose_channel == m.SLAM_POSE):
-            # (mapping from the bus's own SLAM_POSE must not feed its poses back to itself)
-            self._publish(m.SLAM_POSE, Pose2D.from_array(pose, scan.utime))
-        if self.filter is not None and self.config.publish_particles:
-            self._publish(m.SLAM_PARTICLES, m.Particles(scan.utime, self.filter.particles,
-                                                        self.filter.weights, self.filter.parents))
-        if mode != "localization" and self.config.map_every > 0 and self.scans % self.config.map_every == 0:
-            self._publish(m.SLAM_MAP, self.grid.copy())
 
     @property
     def poses(self) -> np.ndarray:
