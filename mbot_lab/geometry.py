@@ -18,20 +18,24 @@ def wrap_angle(theta):
 
 
 def relative_poses(poses, origin) -> np.ndarray:
-    """(N, 3) poses [x, y, θ] expressed in the frame of `origin` (3,): origin⁻¹ ⊕ pose, θ wrapped.
+    """(N, 3) poses [x, y, θ] expressed in the frame of `origin` (3,): origin⁻¹ ⊕ pose.
 
     The pose difference in the robot frame (what odometry moved between two samples, or a route
     seen from its start): rotate the world-frame offset by −θ_origin::
 
         x' =  cos θ₀ · (x − x₀) + sin θ₀ · (y − y₀)
         y' = −sin θ₀ · (x − x₀) + cos θ₀ · (y − y₀)
-        θ' = wrap(θ − θ₀)
+        θ' = θ − θ₀                     (in (−2π, 2π): `wrap_angle` it to show it)
+
+    θ' is left unwrapped because a difference is mostly composed back onto a pose, and `compose`
+    wraps the sum once; wrapping twice would change its last bit, and the simulator's closed
+    loop (exploration) amplifies a last bit into a different run.
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     x0, y0, t0 = (float(v) for v in origin)
     c, s = math.cos(t0), math.sin(t0)
     dx, dy = poses[:, 0] - x0, poses[:, 1] - y0
-    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(poses[:, 2] - t0)])
+    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, poses[:, 2] - t0])
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,6 +69,6 @@ class Pose2D:
         )
 
     def relative_to(self, origin: "Pose2D") -> "Pose2D":
-        """This pose seen from `origin`, in origin's frame (origin⁻¹ ⊕ self, `relative_poses`):
-        the inverse of `compose`, ``origin.compose(pose.relative_to(origin)) ≈ pose``."""
+        """This pose seen from `origin`, in origin's frame (origin⁻¹ ⊕ self, θ unwrapped: see
+        `relative_poses`): the inverse of `compose`, ``origin.compose(p.relative_to(origin)) ≈ p``."""
         return Pose2D.from_array(relative_poses(self.as_array(), origin.as_array())[0], self.utime)

@@ -6,7 +6,7 @@ switched off, the robot is stopped, and the failure is reported once through ``o
 of the stack (and the UI) keeps running.
 
 Example:
-    >>> from mbot_lab.bus import Bus
+    >>> from mbot_lab.bus import Bus, GuardedBus
     >>> from mbot_lab.config import preset
     >>> stack = Stack(Bus(), preset("mbot-classic"))
     >>> stack.mode, stack.task
@@ -16,24 +16,21 @@ Example:
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 
 from mbot_lab import messages as m
-from mbot_lab.bus import Bus
+from mbot_lab.bus import Bus, GuardedBus
 from mbot_lab.components import REFERENCE, Registry
 from mbot_lab.config import RobotConfig
+from mbot_lab.control.control_pose import CONTROL_POSE, ControlPoseNode
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
 
 TELEOP_PERIOD_US = 100_000        # teleop commands are repeated at 10 Hz (the Pico's watchdog is 1 s)
-#: The pose the motion controller follows: each odometry pose carried into the map frame by the
-#: last SLAM correction, so the controller gets the map-frame pose at the odometry's rate (25 Hz)
-#: rather than at the lidar's (5.5 Hz), which is too slow to end a rotation within tolerance.
-CONTROL_POSE = "CONTROL_POSE"
 MAX_TELEOP_V, MAX_TELEOP_W = 0.5, 2.5
 
 
@@ -58,39 +55,6 @@ def sim_sensor_params():
     from mbot_lab.slam.sensor_model import SensorParams
 
     return SensorParams(model="likelihood_field", interpolate=True)
-
-
-class _GuardedBus:
-    """The bus as one node sees it: its handlers stop, and report once, when they fail."""
-
-    def __init__(self, bus: Bus, on_failure: Callable[[MbotLabError], None]):
-        self._bus = bus
-        self._on_failure = on_failure
-        self.enabled = True
-        self._unsubscribe: list[Callable[[], None]] = []
-
-    def subscribe(self, channel: str, handler):
-        def guarded(message):
-            if not self.enabled:
-                return
-            try:
-                handler(message)
-            except MbotLabError as exc:
-                self.enabled = False
-                self._on_failure(exc)
-
-        stop = self._bus.subscribe(channel, guarded)
-        self._unsubscribe.append(stop)
-        return stop
-
-    def publish(self, channel: str, message: Any) -> None:
-        self._bus.publish(channel, message)
-
-    def close(self) -> None:
-        for stop in self._unsubscribe:
-            stop()
-        self._unsubscribe.clear()
-        self.enabled = False
 
 
 class Stack:
@@ -128,22 +92,20 @@ class Stack:
         self.latest_map: OccupancyGrid | None = grid
         self._teleop: tuple[float, float] | None = None
         self._teleop_sent = 0
-        self._slam_bus: _GuardedBus | None = None
+        self._slam_bus: GuardedBus | None = None
         self.slam = None
         self._mode = mode
         self._build_slam(mode, grid)
-        self._odometry: list[Pose2D] = []          # recent odometry, to find it at a SLAM utime
-        self._correction: tuple[Pose2D, Pose2D] | None = None   # (SLAM pose, odometry then)
         bus.subscribe(m.SLAM_POSE, self._on_pose)
         bus.subscribe(m.SLAM_MAP, self._on_map)
-        bus.subscribe(odometry_channel if odometry_channel != m.MBOT_ENCODERS else m.ODOMETRY,
-                      self._on_odometry)
+        self.control_pose = ControlPoseNode(
+            bus, odometry_channel if odometry_channel != m.MBOT_ENCODERS else m.ODOMETRY)
         self.motion = None
         self.explorer = None
         if drive:
             from mbot_lab.control.motion_node import MotionControllerNode
 
-            self._motion_bus = _GuardedBus(bus, lambda exc: self._node_failed("motion controller", exc))
+            self._motion_bus = GuardedBus(bus, lambda exc: self._node_failed("motion controller", exc))
             motion = registry.load("control.motion")
             # Below the wheels' slowest steady speed a turn in place does not move (report II.A.1:
             # 0.065 m/s), so the slowest commanded turn is the one that moves both wheels.
@@ -177,7 +139,7 @@ class Stack:
         config = SlamConfig(mode=mode, particles=self.particles, seed=self.seed,
                             pose_channel=self.truth_channel, odometry_channel=self.odometry_channel,
                             start=start, sensor=self.sensor_params, action=self.action_params)
-        self._slam_bus = _GuardedBus(self.bus, lambda exc: self._node_failed("SLAM", exc))
+        self._slam_bus = GuardedBus(self.bus, lambda exc: self._node_failed("SLAM", exc))
         node = SlamNode(config, self.robot, self.registry, grid=grid.copy() if grid is not None else None)
         node.attach(self._slam_bus)
         self.slam = node
@@ -195,23 +157,6 @@ class Stack:
 
     def _on_pose(self, pose: Pose2D) -> None:
         self.pose = pose
-        then = next((o for o in reversed(self._odometry) if o.utime <= pose.utime), None)
-        if then is not None:
-            self._correction = (pose, then)
-
-    def _on_odometry(self, odometry: Pose2D) -> None:
-        """Publish CONTROL_POSE = slam ⊕ (odometry_then⁻¹ ⊕ odometry_now)."""
-        self._odometry.append(odometry)
-        if len(self._odometry) > 100:   # 4 s at 25 Hz: far more than a scan period
-            del self._odometry[:50]
-        if self._correction is None:
-            return
-        slam, then = self._correction
-        c, s = math.cos(then.theta), math.sin(then.theta)
-        dx, dy = odometry.x - then.x, odometry.y - then.y
-        relative = Pose2D(c * dx + s * dy, -s * dx + c * dy, odometry.theta - then.theta,
-                          odometry.utime)
-        self.bus.publish(CONTROL_POSE, slam.compose(relative))
 
     def _on_map(self, grid: OccupancyGrid) -> None:
         self.latest_map = grid
@@ -280,10 +225,10 @@ class Stack:
         self.start_exploration()
 
     def start_exploration(self) -> None:
-        from mbot_lab.planning.exploration import ExplorationNode
+        from mbot_lab.planning.exploration_node import ExplorationNode
 
         if self.explorer is None:
-            self._explore_bus = _GuardedBus(self.bus, lambda exc: self._node_failed("exploration", exc))
+            self._explore_bus = GuardedBus(self.bus, lambda exc: self._node_failed("exploration", exc))
             self.explorer = ExplorationNode(self._explore_bus, registry=self.registry,
                                             robot_radius=self.robot.robot_radius)
         self._teleop = None
@@ -294,7 +239,7 @@ class Stack:
     def frontier_points(self) -> np.ndarray | None:
         if self.explorer is None or self.task != "explore":
             return None
-        return getattr(self.explorer, "frontier_points", None)
+        return self.explorer.frontier_points
 
     # -- the clock ---------------------------------------------------------------------------------
 
@@ -309,7 +254,7 @@ class Stack:
         if self.task == "explore" and self.explorer is not None:
             status = self.explorer.status
             self.task_reason = status.reason if hasattr(status, "reason") else str(status)
-            if getattr(self.explorer, "finished", False):
+            if self.explorer.done:
                 self.on_event(f"exploration finished: {self.task_reason}")
                 self.task = "idle"
 

@@ -48,4 +48,5 @@ def test_relative_to_sees_a_pose_ahead_on_the_origins_x_axis():
     origin = Pose2D(1.0, 1.0, math.pi / 2)
     ahead = Pose2D(1.0, 3.0, -math.pi)
     seen = ahead.relative_to(origin)
-    assert (round(seen.x, 12), round(seen.y, 12), round(seen.theta, 12)) == (2.0, 0.0, round(math.pi / 2, 12))
+    assert (round(seen.x, 12), round(seen.y, 12)) == (2.0, 0.0)
+    assert seen.theta == -1.5 * math.pi and wrap_angle(seen.theta) == math.pi / 2   # unwrapped

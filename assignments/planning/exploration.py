@@ -9,17 +9,18 @@ reachable frontier remains, plan back to the first pose seen.
 
 `update` returns a new path (N, 3) [x m, y m, θ rad] to publish on CONTROLLER_PATH, or None to keep
 following the current one; `status` describes the decision for the UI. The bus node
-(ExplorationNode) is given: it calls your Explorer.
+(`mbot_lab.planning.exploration_node.ExplorationNode`) is given: it calls your Explorer.
 """
 
 from __future__ import annotations
 
+from mbot_lab.components import Registry
 from mbot_lab.geometry import Pose2D
 from mbot_lab.messages import ExplorationStatus
 from mbot_lab.planning.exploration import (COMPLETED, EXPLORING, FAILED, RETURNING_HOME, WAITING,
-                                           ExplorationNode, ExplorationParams)
+                                           ExplorationParams)
 
-__all__ = ["ExplorationParams", "Explorer", "ExplorationNode",
+__all__ = ["ExplorationParams", "Explorer",
            "EXPLORING", "RETURNING_HOME", "COMPLETED", "FAILED", "WAITING"]
 
 
@@ -31,7 +32,7 @@ class Explorer:
         registry: where planning.astar, planning.frontiers and planning.obstacle_distance come from.
     """
 
-    def __init__(self, params: ExplorationParams = None, registry: object = None):
+    def __init__(self, params: ExplorationParams | None = None, registry: Registry | None = None):
         raise NotImplementedError
 
     def update(self, grid, pose: Pose2D, utime: int = 0):

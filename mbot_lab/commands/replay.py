@@ -28,6 +28,7 @@ from mbot_lab.bus import Bus
 from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
 from mbot_lab.config import load_robot_config
 from mbot_lab.errors import MbotLabError
+from mbot_lab.geometry import relative_poses
 from mbot_lab.metrics import compare_maps, score_trajectory
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
@@ -219,15 +220,11 @@ def _interp(trajectory: np.ndarray, utimes: np.ndarray) -> np.ndarray:
 
 def _from_start(start, odometry: np.ndarray) -> np.ndarray:
     """(K, 3) odometry poses (frame: the odometry's first pose) moved onto `start` (3,)."""
-    first = odometry[0]
-    c0, s0 = np.cos(first[2]), np.sin(first[2])
-    dx, dy = odometry[:, 0] - first[0], odometry[:, 1] - first[1]
-    local = np.column_stack((c0 * dx + s0 * dy, -s0 * dx + c0 * dy))
+    local = relative_poses(odometry, odometry[0])
     c, s = np.cos(start[2]), np.sin(start[2])
     return np.column_stack((start[0] + c * local[:, 0] - s * local[:, 1],
                             start[1] + s * local[:, 0] + c * local[:, 1],
-                            np.arctan2(np.sin(odometry[:, 2] - first[2] + start[2]),
-                                       np.cos(odometry[:, 2] - first[2] + start[2]))))
+                            np.arctan2(np.sin(local[:, 2] + start[2]), np.cos(local[:, 2] + start[2]))))
 
 
 def _print_text(result: dict) -> None:

@@ -26,25 +26,27 @@ its goal is its reachable candidate nearest its centroid. A frontier that stays 
 reached it (it cannot be seen from there) is not chosen again. When no frontier is reachable, the
 robot plans back to its start pose.
 
-`ExplorationNode` puts the explorer on the bus: it subscribes to SLAM_MAP and SLAM_POSE, publishes
-each new path on CONTROLLER_PATH (`RobotPath`) and an `ExplorationStatus` on EXPLORATION_STATUS on
-every decision for the UI.
+`mbot_lab.planning.exploration_node.ExplorationNode` puts the explorer on the bus.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import dijkstra
 
 from mbot_lab.geometry import Pose2D
-from mbot_lab.messages import (CONTROLLER_PATH, EXPLORATION_STATUS, SLAM_MAP, SLAM_POSE,
-                               ExplorationStatus, RobotPath)
+from mbot_lab.messages import ExplorationStatus
 
-__all__ = ["ExplorationParams", "Explorer", "ExplorationNode",
+if TYPE_CHECKING:
+    from mbot_lab.components import Registry
+    from mbot_lab.planning.astar import PlannerParams
+
+__all__ = ["ExplorationParams", "Explorer",
            "EXPLORING", "RETURNING_HOME", "COMPLETED", "FAILED", "WAITING"]
 
 WAITING = "waiting"                # no map or pose yet
@@ -60,7 +62,10 @@ class ExplorationParams:
 
     Args:
         planner: PlannerParams for the paths (unknown cells are always treated as blocked; default
-            the planner's, with pruning Δs 1.0 m, Δθ 0.8 rad).
+            the planner's, pruned with prune_distance and prune_angle).
+        prune_distance, prune_angle: the default planner's pruning Δs [m] and Δθ [rad], longer than
+            the report's 0.2 m: every waypoint costs the RTR controller a stop and two turns, and
+            every kept segment is checked clear of blocked cells.
         min_frontier_size: frontiers with fewer cells are ignored (noise) [cells].
         candidate_radius: candidate goals lie within this of a frontier cell [m].
         min_goal_distance: candidates closer to the robot are skipped (no progress) [m].
@@ -72,10 +77,16 @@ class ExplorationParams:
             this is a hole in the map (a wall's face, a corner the beams graze), not worth a trip [m²].
         stall_time: a target the robot has not come closer to for this long counts as reached
             (the controller stopped short of it) [s of message time].
+        stall_distance, stall_turn: the robot has not moved while it stays within this distance
+            [m] and turn [rad] of where it was.
+        start_search_radius: when SLAM puts the robot in a blocked cell, plans start from the
+            nearest free cell within this distance [m].
         home_attempts: plans home before giving up on getting within home_tolerance.
     """
 
-    planner: object = None
+    planner: PlannerParams | None = None
+    prune_distance: float = 1.0
+    prune_angle: float = 0.8
     min_frontier_size: int = 8
     candidate_radius: float = 0.3
     min_goal_distance: float = 0.2
@@ -85,6 +96,9 @@ class ExplorationParams:
     size_bonus: float = 0.0
     min_unknown_area: float = 0.0
     stall_time: float = 6.0
+    stall_distance: float = 0.02
+    stall_turn: float = 0.1
+    start_search_radius: float = 0.3
     home_attempts: int = 3
 
 
@@ -104,7 +118,7 @@ class Explorer:
         registry: where planning.astar, planning.frontiers and planning.obstacle_distance come from.
     """
 
-    def __init__(self, params: ExplorationParams = None, registry: object = None):
+    def __init__(self, params: ExplorationParams | None = None, registry: Registry | None = None):
         if registry is None:
             from mbot_lab.components import REFERENCE as registry
         self.params = params or ExplorationParams()
@@ -112,10 +126,9 @@ class Explorer:
         self._astar = self.registry.load("planning.astar")
         self._frontiers = self.registry.load("planning.frontiers")
         self._distance = self.registry.load("planning.obstacle_distance")
-        # Longer pruning than the report's 0.2 m by default: every waypoint costs the RTR
-        # controller a stop and two turns, and every kept segment is checked clear of blocked cells.
-        base = self.params.planner or replace(self._astar.PlannerParams(), prune_distance=1.0,
-                                              prune_angle=0.8)
+        base = self.params.planner or replace(self._astar.PlannerParams(),
+                                              prune_distance=self.params.prune_distance,
+                                              prune_angle=self.params.prune_angle)
         self.planner_params = replace(base, unknown_is_blocked=True)
         self.state = WAITING
         self.reason = "waiting for the first map and pose"
@@ -291,13 +304,15 @@ class Explorer:
     # -- helpers ------------------------------------------------------------------------------------
 
     def _stalled(self, pose) -> bool:
-        """True when the robot has neither moved 2 cm nor turned 0.1 rad for `stall_time` while it
-        has a target (the controller stopped short of it, or cannot follow the path)."""
+        """True when the robot has neither moved `stall_distance` nor turned `stall_turn` for
+        `stall_time` while it has a target (the controller stopped short of it, or cannot follow
+        the path)."""
         if self.target is None:
             return False
         anchor, since = self._progress
-        if (anchor is None or math.hypot(pose.x - anchor.x, pose.y - anchor.y) > 0.02
-                or abs(math.remainder(pose.theta - anchor.theta, math.tau)) > 0.1):
+        p = self.params
+        if (anchor is None or math.hypot(pose.x - anchor.x, pose.y - anchor.y) > p.stall_distance
+                or abs(math.remainder(pose.theta - anchor.theta, math.tau)) > p.stall_turn):
             self._progress = (pose, self._utime)
             return False
         return (self._utime - since) * 1e-6 > self.params.stall_time
@@ -310,14 +325,15 @@ class Explorer:
         return planner.grid.cell_to_world(cell[1], cell[0])
 
     def _start_cell(self, planner, pose):
-        """The robot's cell, or the nearest free cell within 0.3 m when SLAM puts it in a blocked one."""
+        """The robot's cell, or the nearest free cell within `start_search_radius` when SLAM puts
+        it in a blocked one."""
         cell = planner.cell_of(pose.x, pose.y)
         if cell is None:
             return None
         if planner.free[cell]:
             return cell
         res = planner.grid.meters_per_cell
-        k = max(int(round(0.3 / res)), 1)
+        k = max(int(round(self.params.start_search_radius / res)), 1)
         r0, c0 = max(cell[0] - k, 0), max(cell[1] - k, 0)
         window = planner.free[r0:cell[0] + k + 1, c0:cell[1] + k + 1]
         rows, cols = np.nonzero(window)
@@ -343,97 +359,3 @@ class Explorer:
 def _disk(radius: int) -> np.ndarray:
     r = np.arange(-radius, radius + 1)
     return (r[:, None] ** 2 + r[None, :] ** 2) <= radius ** 2
-
-
-class ExplorationNode:
-    """The explorer on the bus: SLAM_MAP + SLAM_POSE in, CONTROLLER_PATH + EXPLORATION_STATUS out.
-
-    It decides on every map (and on a pose when no map came since the last decision), publishing
-    a RobotPath only when it chose a new path, and a status every time. `stop` halts it (an empty
-    path stops the motion controller); `start` begins a fresh exploration from a home pose.
-
-    Args:
-        bus: the Bus.
-        params: ExplorationParams.
-        registry: the component registry (student or reference versions).
-        robot_radius: overrides the planner's robot radius [m].
-        active: start exploring at once (else wait for `start`).
-    """
-
-    def __init__(self, bus, params: ExplorationParams = None, registry=None,
-                 robot_radius: float | None = None, active: bool = True):
-        if registry is None:
-            from mbot_lab.components import REFERENCE as registry
-        params = params or ExplorationParams()
-        if robot_radius is not None:
-            planner = params.planner or registry.load("planning.astar").PlannerParams()
-            params = replace(params, planner=replace(planner, robot_radius=robot_radius))
-        self.bus = bus
-        self.params = params
-        self.registry = registry
-        self.grid = None
-        self.pose: Pose2D | None = None
-        self.active = active
-        self._map_pending = False
-        self._new_explorer()
-        bus.subscribe(SLAM_MAP, self._on_map)
-        bus.subscribe(SLAM_POSE, self._on_pose)
-
-    def _new_explorer(self) -> None:
-        # through the registry, so that a student's Explorer drives this node
-        self.explorer = self.registry.load("planning.exploration").Explorer(self.params, self.registry)
-
-    def start(self, home: Pose2D | None = None) -> None:
-        """Explore from scratch; return to `home` (default: the first pose received) at the end."""
-        self._new_explorer()
-        if home is not None:
-            self.explorer.home = home
-        self.active = True
-        self._map_pending = True
-        self._decide(self.pose.utime if self.pose is not None else 0)
-
-    def stop(self) -> None:
-        """Stop exploring (the caller stops the robot)."""
-        self.active = False
-
-    @property
-    def state(self) -> str:
-        return self.explorer.state
-
-    @property
-    def status(self) -> ExplorationStatus:
-        return self.explorer.status(self.pose.utime if self.pose is not None else 0)
-
-    @property
-    def done(self) -> bool:
-        return self.explorer.state in (COMPLETED, FAILED)
-
-    finished = done
-
-    @property
-    def frontier_points(self) -> np.ndarray | None:
-        """(N, 2) x, y [m] of the frontier cells at the last decision, for drawing."""
-        cells = getattr(self.explorer, "frontier_cells", None)
-        if self.grid is None or cells is None:
-            return None
-        x, y = self.grid.cell_to_world(cells[:, 1], cells[:, 0])
-        return np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
-
-    def _on_map(self, grid) -> None:
-        self.grid = grid
-        self._map_pending = True
-        self._decide(getattr(grid, "utime", 0))
-
-    def _on_pose(self, pose: Pose2D) -> None:
-        self.pose = pose
-        if self._map_pending or self.explorer.state == RETURNING_HOME:
-            self._decide(pose.utime)
-
-    def _decide(self, utime: int) -> None:
-        if not self.active or self.grid is None or self.pose is None or self.done:
-            return
-        self._map_pending = False
-        path = self.explorer.update(self.grid, self.pose, utime)
-        if path is not None:
-            self.bus.publish(CONTROLLER_PATH, RobotPath(utime, np.asarray(path, dtype=float)))
-        self.bus.publish(EXPLORATION_STATUS, self.explorer.status(utime))

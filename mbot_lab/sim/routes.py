@@ -21,7 +21,7 @@ from mbot_lab.bus import Bus
 from mbot_lab.components import Registry
 from mbot_lab.config import RobotConfig
 from mbot_lab.control.motion_node import MotionControllerNode
-from mbot_lab.geometry import Pose2D, wrap_angle
+from mbot_lab.geometry import Pose2D, relative_poses, wrap_angle
 from mbot_lab.messages import ODOMETRY, TRUE_POSE
 from mbot_lab.sim.noise import SimNoise
 from mbot_lab.sim.recorder import Recorder
@@ -67,10 +67,9 @@ def route_path(points, final_heading: float | None = None) -> np.ndarray:
 
 def to_start_frame(poses, start: Pose2D) -> np.ndarray:
     """World-frame (N, 3) poses → the frame of `start` (the odometry frame)."""
-    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-    c, s = math.cos(start.theta), math.sin(start.theta)
-    dx, dy = poses[:, 0] - start.x, poses[:, 1] - start.y
-    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(poses[:, 2] - start.theta)])
+    local = relative_poses(poses, start.as_array())
+    local[:, 2] = wrap_angle(local[:, 2])
+    return local
 
 
 def drive_path(sim, bus: Bus, node: MotionControllerNode, poses, timeout_s: float,

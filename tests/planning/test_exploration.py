@@ -5,7 +5,8 @@ import numpy as np
 from mbot_lab.bus import Bus
 from mbot_lab.geometry import Pose2D
 from mbot_lab.messages import CONTROLLER_PATH, EXPLORATION_STATUS, RobotPath
-from mbot_lab.planning.exploration import COMPLETED, ExplorationNode, Explorer
+from mbot_lab.planning.exploration import COMPLETED, Explorer
+from mbot_lab.planning.exploration_node import ExplorationNode
 from mbot_lab.planning.reveal_world import RevealWorld, room_world
 
 START = Pose2D(0.6, 0.6, 0.0)
@@ -112,7 +113,7 @@ def test_node_start_stop_and_what_the_ui_reads():
     assert paths == [] and statuses == []         # not started: nothing decided
     node.start(home=Pose2D(0.5, 0.5))
     assert len(paths) == 1 and statuses[-1].state == "exploring"
-    assert node.status.state == "exploring" and not node.finished
+    assert node.status.state == "exploring" and not node.done
     points = node.frontier_points
     assert points.shape[1] == 2 and np.allclose(points[:, 0], 1.475)   # column 29's centres
     node.stop()

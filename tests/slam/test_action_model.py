@@ -3,18 +3,11 @@
 import numpy as np
 from hypothesis import assume, given, strategies as st
 
-from mbot_lab.geometry import wrap_angle
+from mbot_lab.geometry import relative_poses, wrap_angle
 from mbot_lab.slam.action_model import ActionParams, motion_deltas, robot_moved, sample_action
 
 NOISELESS = ActionParams(k1=0.0, k2=0.0, min_rotation_std=0.0, min_translation_std=0.0)
 poses = st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-np.pi, np.pi))
-
-
-def _relative(a, b):
-    """b expressed in a's frame."""
-    c, s = np.cos(a[2]), np.sin(a[2])
-    d = np.asarray(b[:2]) - a[:2]
-    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], wrap_angle(b[2] - a[2])])
 
 
 @given(poses, poses, poses)
@@ -23,8 +16,8 @@ def test_noiseless_motion_moves_each_particle_by_the_odometry_delta_in_its_own_f
     assume(np.hypot(p1[0] - p0[0], p1[1] - p0[1]) > 1e-3)
     rng = np.random.default_rng(0)
     out = sample_action(np.array([particle]), p0, p1, rng, NOISELESS)[0]
-    expected = _relative(np.array(p0), np.array(p1))
-    got = _relative(np.array(particle), out)
+    expected = relative_poses(p1, p0)[0]         # the odometry delta in p0's frame
+    got = relative_poses(out, particle)[0]
     assert np.allclose(got[:2], expected[:2], atol=1e-6)
     assert abs(wrap_angle(got[2] - expected[2])) < 1e-6
 

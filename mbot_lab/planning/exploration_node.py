@@ -1,0 +1,116 @@
+"""Frontier exploration on the bus: SLAM_MAP + SLAM_POSE in, CONTROLLER_PATH + EXPLORATION_STATUS out.
+
+Not a component itself: it gets `planning.exploration` through a Registry, so a student's Explorer
+drives the robot in the simulator, on the robot and in the grader alike (the state machine and
+its decisions are in `mbot_lab.planning.exploration`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mbot_lab.geometry import Pose2D
+from mbot_lab.messages import (CONTROLLER_PATH, EXPLORATION_STATUS, SLAM_MAP, SLAM_POSE,
+                               ExplorationStatus, RobotPath)
+from mbot_lab.planning.exploration import COMPLETED, FAILED, RETURNING_HOME, ExplorationParams
+
+if TYPE_CHECKING:
+    from mbot_lab.components import Registry
+
+__all__ = ["ExplorationNode"]
+
+
+class ExplorationNode:
+    """The explorer on the bus: SLAM_MAP + SLAM_POSE in, CONTROLLER_PATH + EXPLORATION_STATUS out.
+
+    It decides on every map (and on a pose when no map came since the last decision), publishing
+    a RobotPath only when it chose a new path, and a status every time. `stop` halts it (an empty
+    path stops the motion controller); `start` begins a fresh exploration from a home pose.
+
+    Args:
+        bus: the Bus.
+        params: ExplorationParams.
+        registry: the component registry (student or reference versions).
+        robot_radius: overrides the planner's robot radius [m].
+        active: start exploring at once (else wait for `start`).
+    """
+
+    def __init__(self, bus, params: ExplorationParams | None = None, registry: Registry | None = None,
+                 robot_radius: float | None = None, active: bool = True):
+        if registry is None:
+            from mbot_lab.components import REFERENCE as registry
+        params = params or ExplorationParams()
+        if robot_radius is not None:
+            planner = params.planner or registry.load("planning.astar").PlannerParams()
+            params = replace(params, planner=replace(planner, robot_radius=robot_radius))
+        self.bus = bus
+        self.params = params
+        self.registry = registry
+        self.grid = None
+        self.pose: Pose2D | None = None
+        self.active = active
+        self._map_pending = False
+        self._new_explorer()
+        bus.subscribe(SLAM_MAP, self._on_map)
+        bus.subscribe(SLAM_POSE, self._on_pose)
+
+    def _new_explorer(self) -> None:
+        # through the registry, so that a student's Explorer drives this node
+        self.explorer = self.registry.load("planning.exploration").Explorer(self.params, self.registry)
+
+    def start(self, home: Pose2D | None = None) -> None:
+        """Explore from scratch; return to `home` (default: the first pose received) at the end."""
+        self._new_explorer()
+        if home is not None:
+            self.explorer.home = home
+        self.active = True
+        self._map_pending = True
+        self._decide(self.pose.utime if self.pose is not None else 0)
+
+    def stop(self) -> None:
+        """Stop exploring (the caller stops the robot)."""
+        self.active = False
+
+    @property
+    def state(self) -> str:
+        return self.explorer.state
+
+    @property
+    def status(self) -> ExplorationStatus:
+        return self.explorer.status(self.pose.utime if self.pose is not None else 0)
+
+    @property
+    def done(self) -> bool:
+        """The exploration has ended (completed or failed)."""
+        return self.explorer.state in (COMPLETED, FAILED)
+
+    @property
+    def frontier_points(self) -> np.ndarray | None:
+        """(N, 2) x, y [m] of the frontier cells at the last decision, for drawing."""
+        cells = getattr(self.explorer, "frontier_cells", None)
+        if self.grid is None or cells is None:
+            return None
+        x, y = self.grid.cell_to_world(cells[:, 1], cells[:, 0])
+        return np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
+
+    def _on_map(self, grid) -> None:
+        self.grid = grid
+        self._map_pending = True
+        self._decide(getattr(grid, "utime", 0))
+
+    def _on_pose(self, pose: Pose2D) -> None:
+        self.pose = pose
+        if self._map_pending or self.explorer.state == RETURNING_HOME:
+            self._decide(pose.utime)
+
+    def _decide(self, utime: int) -> None:
+        if not self.active or self.grid is None or self.pose is None or self.done:
+            return
+        self._map_pending = False
+        path = self.explorer.update(self.grid, self.pose, utime)
+        if path is not None:
+            self.bus.publish(CONTROLLER_PATH, RobotPath(utime, np.asarray(path, dtype=float)))
+        self.bus.publish(EXPLORATION_STATUS, self.explorer.status(utime))
