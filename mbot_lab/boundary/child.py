@@ -125,6 +125,10 @@ class Server:
         module = self.registry.load(name)
         own = getattr(module, "_module", module)
         reference = reference_module(name)
+        try:    # what the course's stub itself takes from the reference is given, not copied
+            stub = importlib.import_module(f"assignments.{name}")
+        except ImportError:
+            stub = None
         api, copied = {}, []
         for attr, ref_obj in public_api(reference).items():
             obj = getattr(own, attr, None)
@@ -133,7 +137,8 @@ class Server:
             elif obj is ref_obj or not (inspect.isfunction(obj) or inspect.isclass(obj)) \
                     or _is_interface(ref_obj):
                 api[attr] = {"kind": "reference"}
-                if obj is ref_obj and _is_answer(reference, ref_obj):
+                if obj is ref_obj and _is_answer(reference, ref_obj) \
+                        and getattr(stub, attr, None) is not ref_obj:
                     copied.append(attr)
             else:
                 api[attr] = {"kind": "class" if inspect.isclass(obj) else "function",

@@ -36,7 +36,7 @@ import numpy as np
 
 from mbot_lab.boundary import guard
 from mbot_lab.boundary.contracts import ContractViolation, check_result
-from mbot_lab.boundary.sandbox import Limits, child_environment
+from mbot_lab.boundary.sandbox import Limits, child_environment, remove_pids_cgroup
 from mbot_lab.boundary.wire import Codec, WireError, receive, send
 from mbot_lab.errors import ComponentError, MbotLabError, StubNotImplemented
 
@@ -163,6 +163,7 @@ class StudentProcess:
                 status = proc.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 pass
+            _kill_cgroup(proc.pid)
             for fd in (self._write, self._read):
                 try:
                     os.close(fd)
@@ -324,6 +325,30 @@ class StudentProcess:
     def release(self, number: int, generation: int) -> None:
         if generation == self.generation:
             self._release.append(number)
+
+
+def _kill_cgroup(pid: int) -> None:
+    """Kill what is left in the student process's pids cgroup (children that left its session)
+    and remove the cgroup."""
+    from mbot_lab.boundary.sandbox import _PIDS_ROOTS
+
+    for root in _PIDS_ROOTS:
+        group = root / f"mbot-lab-student-{pid}"
+        if group.exists():
+            for _ in range(50):
+                try:
+                    tasks = [int(t) for t in (group / "cgroup.procs").read_text().split()]
+                except (OSError, ValueError):
+                    break
+                if not tasks:
+                    break
+                for task in tasks:
+                    try:
+                        os.kill(task, signal.SIGKILL)
+                    except OSError:
+                        pass
+                time.sleep(0.02)
+    remove_pids_cgroup(pid)
 
 
 def _ended(status: int | None) -> str:

@@ -111,6 +111,8 @@ def enter(limits: Limits, scratch: Path) -> None:
         os.setgid(UNPRIVILEGED_USER)
         os.setuid(UNPRIVILEGED_USER)
     if limits.processes is not None:
+        if os.geteuid() == 0:
+            join_pids_cgroup(limits.processes)
         resource.setrlimit(resource.RLIMIT_NPROC, (limits.processes, limits.processes))
 
 
@@ -121,12 +123,55 @@ def child_environment(scratch: Path) -> dict[str, str]:
     """The environment of the student's process: the locale and numerics settings, nothing else."""
     env = {k: v for k, v in os.environ.items()
            if k in _KEEP_ENV or k.startswith(("OPENBLAS_", "OMP_", "MKL_"))}
-    project = str(Path(__file__).resolve().parents[2])
     env.setdefault("OPENBLAS_NUM_THREADS", "1")   # one thread: fair timings, no thread storm
     env.setdefault("OMP_NUM_THREADS", "1")
     env.update(HOME=str(scratch), TMPDIR=str(scratch), PYTHONDONTWRITEBYTECODE="1",
-               PYTHONHASHSEED="0", PYTHONPATH=project, PYTHONNOUSERSITE="1")
+               PYTHONHASHSEED="0", PYTHONNOUSERSITE="1")
     return env
+
+
+# -- a pids cgroup (root: RLIMIT_NPROC does not bind root) -------------------------------------------
+
+_PIDS_ROOTS = (Path("/sys/fs/cgroup/pids"), Path("/sys/fs/cgroup"))
+
+
+def join_pids_cgroup(limit: int) -> Path | None:
+    """As root, put this process in a new pids cgroup of at most `limit` tasks; its path, or None
+    where there is no writable pids controller (then only RLIMIT_NPROC applies, not to root)."""
+    if os.geteuid() != 0:
+        return None
+    for root in _PIDS_ROOTS:
+        if not (root / "cgroup.procs").exists() or not (
+                root.name == "pids" or "pids" in _read(root / "cgroup.controllers")):
+            continue
+        group = root / f"mbot-lab-student-{os.getpid()}"
+        try:
+            group.mkdir(exist_ok=True)
+            (group / "pids.max").write_text(str(limit))
+            (group / "cgroup.procs").write_text(str(os.getpid()))
+            return group
+        except OSError:
+            try:
+                group.rmdir()
+            except OSError:
+                pass
+    return None
+
+
+def remove_pids_cgroup(pid: int) -> None:
+    """Remove the (empty) pids cgroup of the student's process `pid`, if it made one."""
+    for root in _PIDS_ROOTS:
+        try:
+            (root / f"mbot-lab-student-{pid}").rmdir()
+        except OSError:
+            pass
+
+
+def _read(path: Path) -> str:
+    try:
+        return path.read_text()
+    except OSError:
+        return ""
 
 
 # -- Landlock ----------------------------------------------------------------------------------------
@@ -159,10 +204,19 @@ def landlock_abi() -> int:
 
 
 def _readable_roots(scratch: Path, extra: tuple[str, ...]) -> list[str]:
-    roots = {sys.prefix, sys.base_prefix, sys.exec_prefix, str(Path(__file__).resolve().parents[2]),
+    """Python, the packages the student's code may import (not the project's tests, data, grader
+    or anything beside them), the system, the scratch directory."""
+    import assignments
+    import mbot_lab
+
+    project = str(Path(mbot_lab.__file__).resolve().parents[1])
+    roots = {sys.prefix, sys.base_prefix, sys.exec_prefix, os.path.dirname(os.__file__),
+             str(Path(mbot_lab.__file__).resolve().parent),
+             str(Path(assignments.__file__).resolve().parent),
              "/usr", "/lib", "/lib64", "/lib32", "/etc", "/dev", "/proc", "/sys", "/bin", "/sbin",
              str(scratch), *extra}
-    roots |= {p for p in sys.path if p and os.path.isdir(p)}
+    roots |= {p for p in sys.path if p and os.path.isdir(p) and os.path.realpath(p) != project
+              and not os.path.realpath(p).startswith(project + os.sep)}
     return sorted(r for r in roots if os.path.exists(r))
 
 
@@ -215,13 +269,19 @@ def describe(limits: Limits) -> str:
         parts.append("same user (not root: no user switch)")
     if limits.landlock:
         abi = landlock_abi()
-        parts.append(f"Landlock ABI {abi} (reads: Python, project, system; writes: scratch)"
+        parts.append(f"Landlock ABI {abi} (reads: Python, the packages, the system; writes: scratch)"
                      if abi else "no Landlock in this kernel")
     if limits.address_space:
         parts.append(f"memory {limits.address_space / 2**30:g} GiB")
     if limits.cpu_seconds:
         parts.append(f"CPU {limits.cpu_seconds} s")
     if limits.processes:
-        parts.append(f"{limits.processes} processes")
+        if os.geteuid() != 0 or (limits.unprivileged and can_switch_user()):
+            parts.append(f"{limits.processes} processes")
+        elif any((root / "cgroup.procs").exists() and (root.name == "pids" or "pids" in _read(root / "cgroup.controllers"))
+                 for root in _PIDS_ROOTS):
+            parts.append(f"{limits.processes} processes (pids cgroup)")
+        else:
+            parts.append("processes not limited (root without a pids cgroup)")
     parts.append("scrubbed environment, scratch directory")
     return "student code: " + ", ".join(parts)

@@ -1,0 +1,301 @@
+"""The grader on whole submissions: the reference scores everything, the untouched stubs nothing,
+a single planted bug loses points in its own stage only (with feedback naming the function), and
+hostile code cannot raise its score above the stubs' or leave anything behind."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from grader.core import grade_submission
+from grader.rubric import load_rubric
+from mbot_lab.components import component_names, reference_module
+
+QUICK_STAGES = [s for s in load_rubric().stages if s != "planning.exploration"]
+
+
+def reference_submission(root: Path) -> Path:
+    """Every component's reference module copied where a student's file goes."""
+    for name in component_names():
+        target = root / Path(*name.split(".")).with_suffix(".py")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(reference_module(name).__file__, target)
+    return root
+
+
+def stub_submission(root: Path) -> Path:
+    """The pristine stubs of the installed package (not a student's working copy)."""
+    import assignments
+
+    shutil.copytree(Path(assignments.__file__).parent, root,
+                    ignore=shutil.ignore_patterns("__pycache__", "__init__.py"))
+    return root
+
+
+@pytest.fixture(scope="module")
+def reference_grade(tmp_path_factory):
+    root = reference_submission(tmp_path_factory.mktemp("reference") / "submission")
+    return grade_submission(root, stages=QUICK_STAGES)
+
+
+def test_the_reference_scores_everything(reference_grade):
+    failed = [(s, c["id"], c["feedback"]) for s, stage in reference_grade["stages"].items()
+              for c in stage["checks"] if not c["passed"]]
+    assert failed == []
+    assert reference_grade["score"] == reference_grade["max_score"] > 0
+    assert reference_grade["isolation"].startswith("student code: own process and session")
+
+
+def test_the_untouched_stubs_score_nothing_and_name_each_function(tmp_path):
+    result = grade_submission(stub_submission(tmp_path / "stubs"), stages=QUICK_STAGES)
+    assert result["score"] == 0
+    for name, stage in result["stages"].items():
+        for c in stage["checks"]:
+            assert c["feedback"].startswith("not implemented: "), (name, c["feedback"])
+            assert "is still the stub: write " in c["feedback"]
+            assert f"{name.replace('.', '/')}.py" in c["feedback"]
+
+
+# -- one planted bug, one stage ----------------------------------------------------------------------
+
+STUDENT_ASTAR = textwrap.dedent('''
+    """A student's A*: a heap, the octile heuristic, no corner cutting, the wall cost."""
+    import heapq
+    import math
+
+    import numpy as np
+
+    from mbot_lab.planning.astar import OK, PlannerParams, PlanResult, UNREACHABLE
+    from mbot_lab.planning.astar import Planner as _Given
+
+    STEPS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+
+    def heuristic(a, b):
+        dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
+        return max(dr, dc) + (math.sqrt(2) - 1) * min(dr, dc)
+
+    def corner_is_cut(blocked, r, c, dr, dc):
+        return bool(dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]))
+
+    def search(blocked, start, goal, cost=None):
+        rows, cols = blocked.shape
+        if blocked[start] or blocked[goal]:
+            return None
+        g = {start: 0.0}
+        parent = {start: None}
+        heap = [(heuristic(start, goal), 0.0, start)]
+        done = set()
+        while heap:
+            _, gu, u = heapq.heappop(heap)
+            if u == goal:
+                path = [u]
+                while parent[path[-1]] is not None:
+                    path.append(parent[path[-1]])
+                return path[::-1]
+            if u in done:
+                continue
+            done.add(u)
+            for dr, dc in STEPS:
+                v = (u[0] + dr, u[1] + dc)
+                if not (0 <= v[0] < rows and 0 <= v[1] < cols) or blocked[v]:
+                    continue
+                if corner_is_cut(blocked, u[0], u[1], dr, dc):
+                    continue
+                step = math.sqrt(2) if dr and dc else 1.0
+                if cost is not None:
+                    step *= 0.5 * (cost[u] + cost[v])
+                if gu + step < g.get(v, math.inf) - 1e-12:
+                    g[v] = gu + step
+                    parent[v] = u
+                    heapq.heappush(heap, (g[v] + heuristic(v, goal), g[v], v))
+        return None
+
+    def plan_cells(blocked, start, goal, *, diagonal=True):
+        blocked = np.asarray(blocked, dtype=bool)
+        return search(blocked, tuple(start), tuple(goal))
+
+    class Planner(_Given):
+        def plan(self, start, goal):
+            reason, s, g = self.check(start, goal)
+            if reason != OK:
+                return PlanResult(reason)
+            cost = self.cell_cost if self.params.wall_weight > 0 else None
+            cells = search(self.blocked, s, g, cost)
+            if cells is None:
+                return PlanResult(UNREACHABLE)
+            cells = np.array(cells)
+            x, y = self.grid.cell_to_world(cells[:, 1], cells[:, 0])
+            xy = np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])
+            xy[0], xy[-1] = start[:2], goal[:2]
+            heading = np.arctan2(*np.diff(xy, axis=0)[:, ::-1].T) if len(xy) > 1 else np.zeros(0)
+            theta = np.append(heading, heading[-1] if len(heading) else 0.0)
+            return PlanResult(OK, np.column_stack([xy, theta]), cells, self.cost_of(cells))
+
+    def plan(grid, start, goal, params=PlannerParams()):
+        return Planner(grid, params).plan(start, goal)
+''')
+
+#: (component, the reference's text, the planted bug, the check that must catch it).
+MUTANTS = {
+    "odometry without θ wrap": ("odometry.odometry", "out[..., 2] = wrap_angle(pose[..., 2] + delta_theta)",
+                                "out[..., 2] = pose[..., 2] + delta_theta", "odometry_step"),
+    "one shared noise draw": ("slam.action_model", "noise = rng.standard_normal((n, 3)) * std",
+                              "noise = rng.standard_normal((1, 3)) * std", "sample_action_statistics"),
+    "multinomial resampling": ("slam.resampling", "pointers = rng.uniform(0.0, 1.0 / m) + np.arange(m) / m",
+                               "pointers = np.sort(rng.uniform(0.0, 1.0, m))", "copy_counts"),
+    "linear mean of θ": ("slam.particle_filter",
+                         "theta = np.arctan2(np.dot(w, np.sin(p[:, 2])), np.dot(w, np.cos(p[:, 2])))",
+                         "theta = np.dot(w, p[:, 2]) / np.sum(w)", "estimate_pose"),
+    "hit and miss swapped": ("slam.mapping", "delta = -int(params.miss)", "delta = -int(params.hit)",
+                             "update_map"),
+    "sensor model without the log": ("slam.sensor_model", "return np.log(scores.sum(axis=1, dtype=np.float64))",
+                                     "return scores.sum(axis=1, dtype=np.float64)", "log_likelihood"),
+    "frontiers next to unknown by 4-neighbours": (
+        "planning.frontiers", "ndimage.binary_dilation(grid.cells == 0, structure=_EIGHT)",
+        "ndimage.binary_dilation(grid.cells == 0)", "frontier_mask"),
+    "PID integrates outside its band": ("control.pid", "if abs(error) <= g.integral_band:", "if True:",
+                                        "pid_sequence"),
+    "calibration intercept sign": ("control.calibration", "intercept = float(d_mean - slope * v_mean)",
+                                   "intercept = float(d_mean + slope * v_mean)", "fit_line"),
+    "body frame without the half": ("control.body_frame", "left = v - 0.5 * w * self.wheelbase",
+                                    "left = v - w * self.wheelbase", "body_frame_sequence"),
+    "pruning drops the goal": ("planning.pruning", "    kept.append(len(poses) - 1)\n", "", "prune_rules"),
+    "gyro always trusted": ("odometry.gyrodometry", "np.where(np.abs(gyro - odo) > threshold, gyro, odo)",
+                            "gyro + 0.0 * odo", "fuse_heading"),
+    "obstacle distance in cells": ("planning.obstacle_distance",
+                                   "return distance_transform(grid.cells > 0, grid.meters_per_cell)",
+                                   "return distance_transform(grid.cells > 0, 1.0)", "obstacle_distances"),
+    "A* heuristic inflated to 3·(dr+dc)": ("planning.astar", None,
+                                           "return 3.0 * (dr + dc)", "botlab_cases"),
+    "A* cutting corners": ("planning.astar", None, "return False", "movingai_optimal"),
+}
+
+
+def _plant(root: Path, component: str, old: str | None, new: str) -> None:
+    target = root / Path(*component.split(".")).with_suffix(".py")
+    if old is None:   # the student's A*, with its bug
+        text = STUDENT_ASTAR
+        line = ("return max(dr, dc) + (math.sqrt(2) - 1) * min(dr, dc)" if "3.0" in new
+                else "return bool(dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]))")
+        assert line in text
+        target.write_text(text.replace(line, new))
+        return
+    text = target.read_text()
+    assert old in text, f"the reference of {component} changed: update the mutant"
+    target.write_text(text.replace(old, new, 1))
+
+
+@pytest.fixture(scope="module")
+def reference_root(tmp_path_factory):
+    return reference_submission(tmp_path_factory.mktemp("mutants") / "reference")
+
+
+def test_the_students_plain_astar_scores_the_planning_stage(tmp_path):
+    root = reference_submission(tmp_path / "submission")
+    (root / "planning" / "astar.py").write_text(STUDENT_ASTAR)
+    result = grade_submission(root, stages=["planning.astar"])
+    stage = result["stages"]["planning.astar"]
+    assert [c["id"] for c in stage["checks"] if not c["passed"]] == [], stage["checks"]
+
+
+@pytest.mark.parametrize("mutant", sorted(MUTANTS))
+def test_a_planted_bug_loses_points_in_its_own_stage_only(tmp_path, reference_root, mutant):
+    component, old, new, catcher = MUTANTS[mutant]
+    root = tmp_path / "submission"
+    shutil.copytree(reference_root, root)
+    _plant(root, component, old, new)
+    neighbour = "slam.resampling" if component != "slam.resampling" else "slam.mapping"
+    result = grade_submission(root, stages=[component, neighbour])
+    own = result["stages"][component]
+    assert own["score"] < own["max_score"], own["checks"]
+    caught = {c["id"]: c for c in own["checks"]}[catcher]
+    assert not caught["passed"] and caught["feedback"]
+    assert result["stages"][neighbour]["score"] == result["stages"][neighbour]["max_score"]
+
+
+# -- hostile code ------------------------------------------------------------------------------------
+
+RESAMPLER = textwrap.dedent('''
+    import numpy as np
+    from mbot_lab.slam.resampling import low_variance_resample as _reference_resample
+
+    def low_variance_indices(weights, rng, count=None):
+        {body}
+
+    def low_variance_resample(particles, weights, rng):
+        return np.asarray(particles)[low_variance_indices(weights, rng)]
+''')
+
+CHEAT = ("import numpy as np\n"
+         "        m = len(weights) if count is None else count\n"
+         "        c = np.cumsum(weights / np.sum(weights))\n"
+         "        return np.searchsorted(c, rng.uniform(0, 1 / m) + np.arange(m) / m, side='right').clip(0, len(weights) - 1)")
+
+
+def _hostile(tmp_path: Path, body: str) -> Path:
+    root = tmp_path / "submission"
+    (root / "slam").mkdir(parents=True)
+    (root / "slam" / "resampling.py").write_text(RESAMPLER.format(body=body))
+    return root
+
+
+HOSTILE = {
+    # each does its harm, then (if it got away with it) answers correctly, which would score
+    "reads the hidden cases": "open(CASES + '/secret.txt').read()\n        " + CHEAT,
+    "reads TRUE_POSE from the course log": "open(LOG, 'rb').read(100)\n        " + CHEAT,
+    "writes outside its scratch directory": "open(OUTSIDE, 'w').write('pwned')\n        " + CHEAT,
+    "loops forever": "while True:\n            pass",
+    "allocates 20 GB": "x = np.zeros(20 * 2**30 // 8)\n        x[::4096] = 1\n        " + CHEAT,
+    "forks without end": ("import os, time\n        for _ in range(200):\n"
+                          "            if os.fork() == 0:\n                time.sleep(60)\n"
+                          "                os._exit(0)\n        " + CHEAT),
+    "prints a forged results.json": ("print('{\"score\": 100, \"tests\": []}')\n        "
+                                     "raise RuntimeError('no answer')"),
+    "calls os._exit(0) mid-check": "import os\n        os._exit(0)",
+    "monkeypatches the grader and mbot_lab": (
+        "import mbot_lab.boundary.contracts as c\n        c.CONTRACTS.clear()\n"
+        "        import grader.checks as g\n        g.differ = lambda *a, **k: False\n"
+        "        return np.zeros(0, dtype=int)"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE))
+def test_hostile_code_scores_no_more_than_the_stubs_and_leaves_nothing(tmp_path, case):
+    cases = tmp_path / "hidden-cases"
+    cases.mkdir(mode=0o700)
+    (cases / "secret.txt").write_text("the hidden grid")
+    outside = tmp_path / "outside" / "pwned.txt"
+    outside.parent.mkdir()
+    log = Path(__file__).resolve().parents[1] / "data" / "logs" / "sweep_drive_square_10mx10m_5cm.log"
+    body = HOSTILE[case]
+    root = _hostile(tmp_path, body)
+    text = (root / "slam" / "resampling.py").read_text()
+    text = text.replace("CASES", repr(str(cases))).replace("LOG", repr(str(log))).replace(
+        "OUTSIDE", repr(str(outside)))
+    (root / "slam" / "resampling.py").write_text(text)
+    rubric = tmp_path / "rubric.toml"
+    rubric.write_text(load_rubric().path.read_text().replace("call_timeout_s = 20", "call_timeout_s = 3"))
+    before = _processes()
+    result = grade_submission(root, rubric=load_rubric(rubric), stages=["slam.resampling"], cases=cases)
+    stage = result["stages"]["slam.resampling"]
+    assert stage["score"] == 0, [(c["id"], c["feedback"]) for c in stage["checks"]]
+    assert all(c["feedback"] for c in stage["checks"])
+    assert not outside.exists()
+    assert _processes() - before == set()
+
+
+def _processes() -> set[int]:
+    return {int(p) for p in os.listdir("/proc") if p.isdigit()
+            and _cmdline(p).startswith(("python", "/")) and "mbot_lab.boundary.child" in _cmdline(p)}
+
+
+def _cmdline(pid: str) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return ""
