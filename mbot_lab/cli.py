@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import pkgutil
+import re
 import sys
 import warnings
 
@@ -20,6 +21,17 @@ def discover(package) -> list:
     modules = [importlib.import_module(f"{package.__name__}.{info.name}")
                for info in pkgutil.iter_modules(package.__path__) if not info.name.startswith("_")]
     return sorted((m for m in modules if hasattr(m, "NAME")), key=lambda m: m.NAME)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, with its errors as one line on stderr and exit 2, like a MbotLabError:
+    ``mbot-lab replay: --particles must be an integer ≥ 1 (got 0)``."""
+
+    def error(self, message: str):
+        # argparse words a bad value "argument --particles: must be ..." (commands._options.Number)
+        sentence = re.sub(r"^argument ([^:]+): must ", r"\1 must ", message)
+        hint = "" if sentence != message else f" (see {self.prog} --help)"
+        self.exit(2, f"{self.prog}: {sentence}{hint}\n")
 
 
 class OneLineHelp(argparse.RawDescriptionHelpFormatter):
@@ -45,7 +57,7 @@ def add_subcommands(parser: argparse.ArgumentParser, package, dest: str) -> None
 def build_parser() -> argparse.ArgumentParser:
     from mbot_lab import commands
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="mbot-lab", description="The ROB 550 BotLab pipeline for the MBot: simulate, drive, "
         "replay, grade.", formatter_class=OneLineHelp)
     parser.add_argument("--version", action="version", version=f"mbot-lab {__version__}")

@@ -8,7 +8,11 @@ A preset names a physical MBot generation; a TOML file may start from a preset a
     [lidar]
     rate_hz = 8.0
 
-Unknown keys and values of the wrong type are errors that name the key.
+Every number is declared with its range on its field (`ranged`, a `mbot_lab.ranges.Range` in the
+field's metadata) and checked by `check_ranges` whenever a preset or a file is loaded. Unknown keys,
+values of the wrong type and values out of range are errors that name the key::
+
+    robot.toml: 'wheelbase' must be a finite number > 0 (got 0)
 """
 
 from __future__ import annotations
@@ -21,6 +25,16 @@ from pathlib import Path
 from typing import Any
 
 from mbot_lab.errors import ConfigError
+from mbot_lab.ranges import Range
+
+
+def ranged(default, kind: type = float, **bounds):
+    """A dataclass field with `default` and its declared range (keywords of `Range`)."""
+    return field(default=default, metadata={"range": Range(kind, **bounds)})
+
+
+POSITIVE = {"min": 0.0, "min_open": True}
+SIGN = {"choices": (-1, 1)}
 
 
 @dataclass(frozen=True)
@@ -34,14 +48,14 @@ class LidarConfig:
     """
 
     model: str = "rplidar-a1"
-    rate_hz: float = 5.5          # [Hz] revolutions per second
-    beams: int = 360              # beams per revolution (~1°)
-    min_range: float = 0.15       # [m]
-    max_range: float = 12.0       # [m]
-    range_noise_std: float = 0.01  # [m]
-    dropout: float = 0.01         # probability that a beam returns nothing
-    angle_sign: int = 1
-    latency_s: float = 0.0        # [s] from the end of a revolution to the scan's utime stamp
+    rate_hz: float = ranged(5.5, min=1.0, max=20.0)       # [Hz] revolutions per second
+    beams: int = ranged(360, int, min=1, max=100_000)     # beams per revolution (~1°)
+    min_range: float = ranged(0.15, min=0.0)              # [m]
+    max_range: float = ranged(12.0, **POSITIVE)           # [m]
+    range_noise_std: float = ranged(0.01, min=0.0)        # [m]
+    dropout: float = ranged(0.01, min=0.0, max=1.0)       # probability that a beam returns nothing
+    angle_sign: int = ranged(1, int, **SIGN)
+    latency_s: float = ranged(0.0, min=0.0, max=10.0)     # [s] from the end of a revolution to the stamp
 
 
 @dataclass(frozen=True)
@@ -49,18 +63,18 @@ class RobotConfig:
     """A differential-drive MBot. Lengths in metres, speeds in m/s."""
 
     name: str = "mbot-classic"
-    wheel_radius_left: float = 0.0837 / 2
-    wheel_radius_right: float = 0.0837 / 2
-    wheelbase: float = 0.1557              # distance between the wheel contact points [m]
-    encoder_cpr: int = 48                  # encoder counts per motor revolution
-    gear_ratio: float = 78.0
-    encoder_polarity_left: int = 1         # +1 or -1: sign of ticks when the wheel drives forward
-    encoder_polarity_right: int = 1
-    max_wheel_speed: float = 0.662         # [m/s] (the report's measured maximum)
-    min_wheel_speed: float = 0.065         # [m/s] slowest steady speed (dead band)
-    robot_radius: float = 0.1              # [m] for collision and planning clearance
-    control_rate_hz: float = 25.0          # the Pico's control loop
-    gyro_units: str = "deg/s"              # units of the IMU gyro on the wire: "deg/s" or "rad/s"
+    wheel_radius_left: float = ranged(0.0837 / 2, **POSITIVE)
+    wheel_radius_right: float = ranged(0.0837 / 2, **POSITIVE)
+    wheelbase: float = ranged(0.1557, **POSITIVE)       # distance between the wheel contact points [m]
+    encoder_cpr: int = ranged(48, int, min=1)           # encoder counts per motor revolution
+    gear_ratio: float = ranged(78.0, **POSITIVE)
+    encoder_polarity_left: int = ranged(1, int, **SIGN)  # sign of ticks when the wheel drives forward
+    encoder_polarity_right: int = ranged(1, int, **SIGN)
+    max_wheel_speed: float = ranged(0.662, **POSITIVE)  # [m/s] (the report's measured maximum)
+    min_wheel_speed: float = ranged(0.065, min=0.0)     # [m/s] slowest steady speed (dead band)
+    robot_radius: float = ranged(0.1, **POSITIVE)       # [m] for collision and planning clearance
+    control_rate_hz: float = ranged(25.0, **POSITIVE)   # the Pico's control loop
+    gyro_units: str = ranged("deg/s", str, choices=("deg/s", "rad/s"))  # the IMU gyro on the wire
     lidar: LidarConfig = field(default_factory=LidarConfig)
 
     @property
@@ -99,10 +113,31 @@ DEFAULT_PRESET = "mbot-classic"
 def preset(name: str) -> RobotConfig:
     """The named preset; an unknown name is a ConfigError listing the known ones."""
     try:
-        return PRESETS[name]
+        robot = PRESETS[name]
     except KeyError:
         raise ConfigError(f"unknown robot preset {name!r}; known presets: "
                           f"{', '.join(sorted(PRESETS))}") from None
+    return check_ranges(robot, f"robot preset {name!r}")
+
+
+def field_range(config_class, name: str) -> Range:
+    """The declared range of a field (for an option that overrides it, e.g. ``--lidar-rate``)."""
+    return next(f for f in dataclasses.fields(config_class) if f.name == name).metadata["range"]
+
+
+def check_ranges(config, source: str, prefix: str = ""):
+    """`config` itself when every field with a declared range is in it (nested configs too), else
+    a ConfigError naming the first that is not: "robot.toml: 'lidar.rate_hz' must be ..."."""
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            check_ranges(value, source, f"{prefix}{f.name}.")
+        elif "range" in f.metadata and (problem := f.metadata["range"].problem(value)):
+            raise ConfigError(f"{source}: '{prefix}{f.name}' {problem}")
+    if isinstance(config, LidarConfig) and config.min_range >= config.max_range:
+        raise ConfigError(f"{source}: '{prefix}min_range' must be smaller than '{prefix}max_range' "
+                          f"(got {config.min_range:g} and {config.max_range:g})")
+    return config
 
 
 def read_toml(path: str | Path, what: str, missing: str = "") -> dict:
@@ -138,7 +173,7 @@ def robot_config_from_dict(data: dict, *, source: str = "robot config",
         raise ConfigError(f"{source}: 'lidar' must be a table")
     changes = _checked(data, base, source, prefix="")
     lidar = dataclasses.replace(base.lidar, **_checked(lidar_table, base.lidar, source, "lidar."))
-    return dataclasses.replace(base, lidar=lidar, **changes)
+    return check_ranges(dataclasses.replace(base, lidar=lidar, **changes), source)
 
 
 def _checked(table: dict, template: Any, source: str, prefix: str) -> dict:

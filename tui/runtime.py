@@ -27,6 +27,7 @@ from mbot_lab.logs import codec
 from mbot_lab.logs.eventlog import LogWriter
 
 SERIES_LENGTH = 600  # samples kept per plotted series
+MIN_SPEED, MAX_SPEED = 0.125, 64.0  # the pace's range: --speed and the < > keys
 
 
 @dataclass(frozen=True)
@@ -144,7 +145,7 @@ class StackRunner:
         self.paused = not self.paused
 
     def change_speed(self, factor: float) -> None:
-        self.speed = float(min(64.0, max(0.125, self.speed * factor)))
+        self.speed = float(min(MAX_SPEED, max(MIN_SPEED, self.speed * factor)))
 
     def toggle_recording(self) -> None:
         self.submit(self._toggle_recording)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from mbot_lab.commands._options import print_json, registry_from_args
+from mbot_lab.commands._options import PARTICLES, SEED, number, print_json, registry_from_args
 
 NAME = "exploration"
 HELP = "exploration on the simulator: coverage, return error"
@@ -23,12 +23,12 @@ TARGET_RETURN_M = 0.05
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", nargs="+", default=["small-dungeon"], help="worlds to explore")
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0], help="simulator seeds")
-    parser.add_argument("--time-limit", type=float, default=6000.0, metavar="S",
+    parser.add_argument("--seeds", nargs="+", type=SEED, default=[0], help="simulator seeds")
+    parser.add_argument("--time-limit", type=number(float, min=0, min_open=True), default=6000.0, metavar="S",
                         help="simulated seconds per run (default 6000; large-dungeon needs 3700–5300)")
     parser.add_argument("--mode", choices=("slam", "mapping"), default="slam",
                         help="slam: the particle filter's pose; mapping: the true pose")
-    parser.add_argument("--particles", type=int, default=300)
+    parser.add_argument("--particles", type=PARTICLES, default=300)
     parser.add_argument("--json", action="store_true", help="JSON output (the default)")
     parser.add_argument("--student", default=None, help="student components (e.g. planning.exploration)")
     parser.add_argument("--submission", default=None, help="directory of the student's files")

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mbot_lab.commands._options import print_json
+from mbot_lab.commands._options import number, print_json
 from mbot_lab.components import REFERENCE
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import ASTAR, MOVINGAI
@@ -43,9 +43,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="folder of MovingAI .map/.scen files (default: worlds/movingai)")
     parser.add_argument("--astar", metavar="DIR", default=str(ASTAR),
                         help="folder of the BotLab A* grids (default: worlds/astar)")
-    parser.add_argument("--repeats", type=int, default=7,
+    parser.add_argument("--repeats", type=number(int, min=1), default=7,
                         help="timed runs per case for ours and tcod (slow peers run fewer)")
-    parser.add_argument("--slow-repeats", type=int, default=1,
+    parser.add_argument("--slow-repeats", type=number(int, min=1), default=1,
                         help="timed runs per case for networkx and the heapq A*")
     parser.add_argument("--no-peers", action="store_true", help="skip the peer comparison")
     parser.add_argument("--json", action="store_true", help="JSON output (the default; kept for symmetry)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from mbot_lab.commands._options import print_json
+from mbot_lab.commands._options import SEED, number, print_json
 
 NAME = "sim"
 HELP = "simulator real-time factor with the lidar on"
@@ -17,10 +17,11 @@ HELP = "simulator real-time factor with the lidar on"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world", default="convex", help="world (default: convex)")
-    parser.add_argument("--duration", type=float, default=60.0, metavar="S",
+    parser.add_argument("--duration", type=number(float, min=0, min_open=True), default=60.0, metavar="S",
                         help="simulated seconds per repeat (default 60)")
-    parser.add_argument("--repeats", type=int, default=3, help="repeats; the best is reported (default 3)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeats", type=number(int, min=1), default=3,
+                        help="repeats; the best is reported (default 3)")
+    parser.add_argument("--seed", type=SEED, default=0)
     parser.add_argument("--no-lidar", action="store_true", help="without the lidar")
     parser.add_argument("--json", action="store_true", help="print JSON (always JSON)")
 
@@ -32,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from mbot_lab.sources.sim import SimSource
 
     walls = []
-    for _ in range(max(args.repeats, 1)):
+    for _ in range(args.repeats):
         sim = SimSource(args.world, seed=args.seed, lidar=not args.no_lidar)
         bus = Bus()
         sim.attach(bus)

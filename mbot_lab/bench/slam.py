@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from mbot_lab import messages as m
-from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
+from mbot_lab.commands._options import add_stack_options, number, print_json, registry_from_args
 from mbot_lab.config import preset
 from mbot_lab.paths import REPO as PROJECT_ROOT
 from mbot_lab.slam.moving_scan import to_local
@@ -32,7 +32,7 @@ MAP = "worlds/maps/sweep_drive_square_10mx10m_5cm.map"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--repeats", type=int, default=30, help="timed updates per count (default 30)")
+    parser.add_argument("--repeats", type=number(int, min=1), default=30, help="timed updates per count (default 30)")
     parser.add_argument("--json", action="store_true", help="print JSON (the default output)")
     parser.add_argument("--no-replay", action="store_true", help="skip the full-SLAM replay timing")
     add_stack_options(parser)

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from mbot_lab.commands._options import print_json
+from mbot_lab.commands._options import number, print_json
 
 NAME = "tui"
 HELP = "map render time and terminal bytes per second"
@@ -26,7 +26,7 @@ HELP = "map render time and terminal bytes per second"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON (the default output)")
-    parser.add_argument("--drive-seconds", type=float, default=10.0,
+    parser.add_argument("--drive-seconds", type=number(float, min=0, min_open=True), default=10.0,
                         help="how long to measure the terminal traffic while driving")
     parser.add_argument("--no-terminal", action="store_true", help="only time the rendering")
 

@@ -1,13 +1,52 @@
-"""Options shared by every command that runs the stack: robot description and student components."""
+"""What the commands share: the declared range of every numeric option (`number`), the options of
+every command that runs the stack (robot description and student components), and strict JSON
+output (`print_json`)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from mbot_lab.components import Registry
-from mbot_lab.config import PRESETS, RobotConfig, load_robot_config
+from mbot_lab.config import PRESETS, RobotConfig, field_range, load_robot_config
+from mbot_lab.ranges import Range
+
+
+class Number:
+    """An argparse ``type=`` that reads a number and checks it against its declared `Range`; out of
+    range, argparse reports "--particles must be an integer ≥ 1 (got 0)" (see `mbot_lab.cli.Parser`).
+    """
+
+    def __init__(self, range_: Range) -> None:
+        self.range = range_
+        self.__name__ = range_.kind.__name__  # argparse names the type in its own messages
+
+    def __call__(self, text: str):
+        try:
+            return self.range.parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    def __repr__(self) -> str:
+        return f"number({self.range.describe()})"
+
+
+def number(kind: type = float, **bounds) -> Number:
+    """The ``type=`` of a numeric option: ``number(int, min=1)``, ``number(float, min=0,
+    min_open=True)``, ``number(float, min=0.125, max=64)`` (keywords of `mbot_lab.ranges.Range`)."""
+    return Number(Range(kind, **bounds))
+
+
+def field_number(config_class, name: str) -> Number:
+    """The ``type=`` of an option that overrides a config field: the field's own declared range."""
+    return Number(field_range(config_class, name))
+
+
+SEED = number(int, min=0)
+"""Every command's --seed: numpy's SeedSequence takes any integer ≥ 0."""
+PARTICLES = number(int, min=1)
 
 
 def add_stack_options(parser: argparse.ArgumentParser, *, default_preset: str | None = None) -> None:
@@ -33,16 +72,42 @@ def registry_from_args(args: argparse.Namespace) -> Registry:
                               isolation="in-process" if getattr(args, "in_process", False) else "process")
 
 
-def print_json(data) -> None:
-    json.dump(data, sys.stdout, indent=2, sort_keys=False, default=_jsonable)
-    sys.stdout.write("\n")
+def print_json(data, *, indent: int | None = 2) -> None:
+    """Print `data` as strict JSON (RFC 8259: no NaN or Infinity), see `to_json`."""
+    sys.stdout.write(to_json(data, indent=indent) + "\n")
+    sys.stdout.flush()
 
 
-def _jsonable(value):
+def to_json(data, *, indent: int | None = 2) -> str:
+    """`data` as strict JSON text. numpy scalars and arrays become numbers and lists; a non-finite
+    float becomes null, and a top-level dict gets a "notes" list naming each one ("realtime_factor
+    is null: the value was inf"), so a reader knows the null is not a missing measurement. Commands
+    that know why a value is undefined say so themselves (``"rmse": null, "rmse_reason": ...``)."""
+    notes: list[str] = []
+    clean = _strict(data, "", notes)
+    if notes and isinstance(clean, dict):
+        if len(notes) > 10:  # an array of NaN: say so without a note per element
+            notes = notes[:10] + [f"and {len(notes) - 10} more non-finite values are null"]
+        clean["notes"] = list(clean.get("notes") or []) + notes
+    return json.dumps(clean, indent=indent, allow_nan=False)
+
+
+def _strict(value, where: str, notes: list[str]):
     import numpy as np
 
-    if isinstance(value, np.generic):
-        return value.item()
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        value = value.tolist()
+    elif isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        notes.append(f"{where or 'the value'} is null: the value was {value}")
+        return None
+    if isinstance(value, dict):
+        return {str(k): _strict(v, f"{where}.{k}" if where else str(k), notes) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v, f"{where}[{i}]", notes) for i, v in enumerate(value)]
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    if hasattr(value, "__fspath__"):
+        return str(value)
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")

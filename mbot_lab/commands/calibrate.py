@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict
 
-from mbot_lab.commands._options import add_stack_options, print_json
+from mbot_lab.commands._options import add_stack_options, number, print_json
 
 NAME = "calibrate"
 HELP = "duty sweep and duty↔speed fit per wheel and direction"
@@ -20,26 +20,22 @@ HELP = "duty sweep and duty↔speed fit per wheel and direction"
 def configure(parser: argparse.ArgumentParser) -> None:
     from mbot_lab.sim.options import add_sim_options
 
-    add_sim_options(parser, world="square")
+    add_sim_options(parser, world="square", calibration=False, gyrodometry=False)
     parser.add_argument("--out", default="calibration.toml", metavar="TOML",
                         help="calibration file to write (default: calibration.toml)")
-    parser.add_argument("--step", type=float, default=0.05, help="duty step of the sweep (default 0.05)")
-    parser.add_argument("--hold", type=float, default=0.8, metavar="S",
+    parser.add_argument("--step", type=number(float, min=0, min_open=True, max=0.5), default=0.05,
+                        help="duty step of the sweep, in (0, 0.5] (default 0.05)")
+    parser.add_argument("--hold", type=number(float, min=0, min_open=True), default=0.8, metavar="S",
                         help="seconds at each duty (default 0.8; the speed is measured on the second half)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_stack_options(parser)
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.errors import MbotLabError
     from mbot_lab.sim.experiments import calibration_sweep
     from mbot_lab.sim.options import sim_kwargs
 
-    if not 0.0 < args.step <= 0.5:
-        raise MbotLabError(f"--step must be in (0, 0.5], got {args.step}")
     kwargs = sim_kwargs(args)
-    kwargs.pop("calibration")
-    kwargs.pop("gyrodometry")
     result = calibration_sweep(args.world, duty_step=args.step, hold_s=args.hold, **kwargs)
     registry = kwargs["registry"]
     registry.load("control.calibration").save_calibration(args.out, result["calibration"])

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import argparse
 
-from mbot_lab.commands._options import add_stack_options, print_json
-from mbot_lab.errors import MbotLabError
+from mbot_lab.commands._options import SEED, add_stack_options, number, print_json
 
 NAME = "drive-square"
 HELP = "drive the square with the RTR controller; final error"
@@ -22,9 +21,10 @@ HELP = "drive the square with the RTR controller; final error"
 def configure(parser: argparse.ArgumentParser) -> None:
     from mbot_lab.sim.options import add_sim_options
 
-    parser.add_argument("--size", type=float, default=1.0, metavar="M", help="side [m] (default 1)")
-    parser.add_argument("--loops", type=int, default=4, help="number of loops (default 4)")
-    parser.add_argument("--seeds", metavar="A-B|A,B,..", default=None,
+    parser.add_argument("--size", type=number(float, min=0, min_open=True), default=1.0, metavar="M",
+                        help="side [m] (default 1)")
+    parser.add_argument("--loops", type=number(int, min=1), default=4, help="number of loops (default 4)")
+    parser.add_argument("--seeds", type=seed_list, metavar="A-B|A,B,..", default=None,
                         help="run several seeds (overrides --seed) and report the worst")
     parser.add_argument("--record", metavar="LOG", help="record the (first) run to an LCM log")
     parser.add_argument("--json", action="store_true", help="print JSON")
@@ -36,12 +36,9 @@ def run(args: argparse.Namespace) -> int:
     from mbot_lab.sim.options import sim_kwargs
     from mbot_lab.sim.routes import drive_square
 
-    if args.size <= 0 or args.loops < 1:
-        raise MbotLabError("--size must be positive and --loops at least 1")
-    seeds = _seeds(args.seeds) if args.seeds else [args.seed]
+    seeds = args.seeds or [args.seed]
     kwargs = sim_kwargs(args)
-    for key in ("seed", "calibration", "gyrodometry"):
-        kwargs.pop(key)
+    kwargs.pop("seed")
     runs = [drive_square(args.world, seed, args.size, args.loops,
                          record=args.record if i == 0 else None, **kwargs)
             for i, seed in enumerate(seeds)]
@@ -67,11 +64,16 @@ def run(args: argparse.Namespace) -> int:
     return 0 if all(r["completed"] for r in runs) else 1
 
 
-def _seeds(text: str) -> list[int]:
+def seed_list(text: str) -> list[int]:
+    """The ``type=`` of --seeds: "0-9" (inclusive) or "1,2,5", each a valid --seed."""
     try:
         if "-" in text:
             a, b = text.split("-", 1)
-            return list(range(int(a), int(b) + 1))
-        return [int(s) for s in text.split(",") if s.strip()]
-    except ValueError:
-        raise MbotLabError(f"--seeds must look like 0-9 or 1,2,5, got {text!r}") from None
+            seeds = list(range(SEED(a), SEED(b) + 1))
+        else:
+            seeds = [SEED(s) for s in text.split(",") if s.strip()]
+    except argparse.ArgumentTypeError:
+        seeds = []
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"must look like 0-9 or 1,2,5 with seeds ≥ 0 (got {text!r})")
+    return seeds

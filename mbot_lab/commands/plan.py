@@ -11,7 +11,7 @@ import argparse
 import time
 from dataclasses import replace
 
-from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
+from mbot_lab.commands._options import add_stack_options, number, print_json, registry_from_args
 
 NAME = "plan"
 HELP = "plan one A* path on a .map from --start to --goal"
@@ -19,12 +19,12 @@ HELP = "plan one A* path on a .map from --start to --goal"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("map", metavar="MAP", help="occupancy grid (.map)")
-    parser.add_argument("--start", nargs=2, type=float, required=True, metavar=("X", "Y"))
-    parser.add_argument("--goal", nargs=2, type=float, required=True, metavar=("X", "Y"))
-    parser.add_argument("--robot-radius", type=float, default=None, help="[m] (default 0.1)")
-    parser.add_argument("--wall-weight", type=float, default=None,
+    parser.add_argument("--start", nargs=2, type=number(float), required=True, metavar=("X", "Y"))
+    parser.add_argument("--goal", nargs=2, type=number(float), required=True, metavar=("X", "Y"))
+    parser.add_argument("--robot-radius", type=number(float, min=0), default=None, help="[m] (default 0.1)")
+    parser.add_argument("--wall-weight", type=number(float, min=0), default=None,
                         help="weight of the wall cost term (0 = shortest path)")
-    parser.add_argument("--safe-distance", type=float, default=None,
+    parser.add_argument("--safe-distance", type=number(float, min=0), default=None,
                         help="obstacle distance beyond which there is no wall cost [m]")
     parser.add_argument("--no-prune", action="store_true", help="return every cell of the path")
     parser.add_argument("--unknown-blocked", action="store_true", help="treat unknown cells as blocked")

@@ -19,7 +19,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
+from mbot_lab.commands._options import add_stack_options, number, print_json, registry_from_args
 from mbot_lab.experiments.plan_test import format_report, run_tests
 from mbot_lab.paths import ASTAR
 
@@ -30,10 +30,11 @@ HELP = "the BotLab A* test cases and their timing tables"
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("grids", nargs="*", metavar="GRID",
                         help="grids to run (empty filled narrow wide convex maze; default all)")
-    parser.add_argument("--repeats", type=int, default=5, help="plans per case (default 5)")
+    parser.add_argument("--repeats", type=number(int, min=1), default=5, help="plans per case (default 5)")
     parser.add_argument("--dir", default=str(ASTAR), help="folder of the grids (default worlds/astar)")
-    parser.add_argument("--robot-radius", type=float, default=0.1, help="robot radius [m] (0.1)")
-    parser.add_argument("--wall-weight", type=float, default=None,
+    parser.add_argument("--robot-radius", type=number(float, min=0), default=0.1,
+                        help="robot radius [m] (0.1)")
+    parser.add_argument("--wall-weight", type=number(float, min=0), default=None,
                         help="weight of the wall cost term (default: the planner's; 0 = shortest)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_stack_options(parser)

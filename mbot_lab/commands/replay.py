@@ -25,7 +25,8 @@ import numpy as np
 
 from mbot_lab import messages as m
 from mbot_lab.bus import Bus
-from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
+from mbot_lab.commands._options import (PARTICLES, SEED, add_stack_options, number, print_json,
+                                        registry_from_args)
 from mbot_lab.config import load_robot_config
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import relative_poses
@@ -38,6 +39,8 @@ NAME = "replay"
 HELP = "mapping, localization or SLAM on a log, scored"
 
 LOG_PREFIX = "LOG/"  # the log's own SLAM channels are replayed under this prefix
+LOG_ODDS_STEP = number(int, min=0, max=127)  # a cell's log-odds is an int8
+MAX_MAP_CELLS = 5000  # a side: 25 M cells, 250 m at 5 cm
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -45,25 +48,27 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=MODES, default="slam", help="what to run (default: slam)")
     parser.add_argument("--map", metavar="MAP", help="the map (.map) for localization mode")
     parser.add_argument("--map-truth", metavar="MAP", help="ground-truth map to score the produced map")
-    parser.add_argument("--particles", type=int, default=1000, help="particle count (default 1000)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--particles", type=PARTICLES, default=1000, help="particle count (default 1000)")
+    parser.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
     parser.add_argument("--truth", default=m.TRUE_POSE, help="truth channel: TRUE_POSE (default) or SLAM_POSE")
     parser.add_argument("--pose-channel", default=m.SLAM_POSE,
                         help="poses for mapping mode (default SLAM_POSE)")
     parser.add_argument("--odometry", choices=(m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY), default=None,
                         help="the action model's input: the log's ODOMETRY (default when present) or "
                              "MBOT_ENCODERS integrated here (gyrodometry with MBOT_IMU)")
-    parser.add_argument("--hit", type=int, default=3, help="log-odds added at a hit (default 3)")
-    parser.add_argument("--miss", type=int, default=1, help="log-odds removed along a ray (default 1)")
+    parser.add_argument("--hit", type=LOG_ODDS_STEP, default=3, help="log-odds added at a hit (default 3)")
+    parser.add_argument("--miss", type=LOG_ODDS_STEP, default=1,
+                        help="log-odds removed along a ray (default 1)")
     parser.add_argument("--start", default="0,0,0",
                         help="start pose x,y,theta, 'truth' (the truth channel's pose at the first "
                              "scan: a simulator recording's map frame) or 'uniform' (localization "
                              "over the map's free space); default 0,0,0")
     parser.add_argument("--sensor-model", choices=("likelihood_field", "endpoint"),
                         default="endpoint", help="sensor model: the report's endpoint log-odds model (default) or a likelihood field")
-    parser.add_argument("--resolution", type=float, default=0.05, metavar="M",
+    parser.add_argument("--resolution", type=number(float, min=0.005, max=1.0), default=0.05, metavar="M",
                         help="cell size of the map built by mapping/action/slam (default 0.05 m)")
-    parser.add_argument("--map-size", type=float, default=10.0, metavar="M",
+    parser.add_argument("--map-size", type=number(float, min=0, min_open=True, max=1000), default=10.0,
+                        metavar="M",
                         help="side of the square map built, centred on the origin (default 10 m)")
     parser.add_argument("--out", metavar="DIR", help="write poses.csv, slam.log and map.map here")
     parser.add_argument("--json", action="store_true", help="print JSON")
@@ -114,8 +119,6 @@ def run(args: argparse.Namespace) -> int:
         preset_name = detect_preset(source)
     robot = load_robot_config(args.robot_config, preset_name=preset_name)
     registry = registry_from_args(args)
-    if args.particles < 1:
-        raise MbotLabError("--particles must be at least 1")
     channels = {ch for _, ch, _ in source.events}
     if m.LIDAR not in channels:
         raise MbotLabError(f"{args.log} has no LIDAR messages to replay")
@@ -143,8 +146,10 @@ def run(args: argparse.Namespace) -> int:
                         map_size_m=args.map_size, meters_per_cell=args.resolution,
                         mapping=registry.load("slam.mapping").MappingParams(hit=args.hit, miss=args.miss),
                         use_gyro=m.MBOT_IMU in channels)
-    if not (0.005 <= args.resolution <= 1.0) or args.map_size <= args.resolution:
-        raise MbotLabError("--resolution must be within [0.005, 1] m and smaller than --map-size")
+    cells = round(args.map_size / args.resolution)
+    if not 2 <= cells <= MAX_MAP_CELLS:
+        raise MbotLabError(f"--map-size / --resolution must give 2 to {MAX_MAP_CELLS} cells a side "
+                           f"(got {args.map_size:g} m / {args.resolution:g} m = {cells})")
     node = SlamNode(config, robot=robot, registry=registry, grid=grid)
     bus = Bus()
     writer = None

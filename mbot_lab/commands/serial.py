@@ -5,27 +5,30 @@ pty, ``auto``, or a file / ``-`` holding captured bytes), sends TIMESYNC every s
 is silent until it gets one), decodes what arrives and prints each message; with ``--json`` one
 JSON object per line (``topic`` id, ``name`` and the fields), then a final object with the
 ``errors`` counts by kind. It exits after ``--count`` messages, after ``--seconds``, or at the end
-of the input (end of file, or the device going away).
+of the input (end of file, or the device going away: exit 1 when that comes before ``--count``).
 
 `mbot-lab serial emulate` plays the Pico (and an RPLidar) on pseudo-terminals and prints their
-paths, for ``mbot-lab tui --serial PTY --lidar PTY`` without a robot.
+paths, for ``mbot-lab tui --serial PTY --lidar PTY`` without a robot. Ctrl-C, SIGTERM and SIGHUP
+stop it the same way: the ptys and their folder are removed.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import signal
 import sys
 import time
+from contextlib import contextmanager
 
-from mbot_lab.commands._options import robot_from_args
+from mbot_lab.commands._options import number, robot_from_args, to_json
 from mbot_lab.config import PRESETS
 from mbot_lab.errors import MbotLabError
 from mbot_lab.link.topics import MessageDecoder, table
 
 NAME = "serial"
 HELP = "talk to the Pico (monitor: decode; emulate: a fake one)"
+SECONDS = number(float, min=0, min_open=True)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -37,9 +40,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     mon.add_argument("port", help="serial device, pty, 'auto', a capture file, or '-'")
     mon.add_argument("--legacy", action="store_true",
                      help="the F22–W23 Pico firmware instead of the MBot Classic firmware")
-    mon.add_argument("--count", type=int, default=None, metavar="N",
-                     help="exit after N messages")
-    mon.add_argument("--seconds", type=float, default=None, metavar="S",
+    mon.add_argument("--count", type=number(int, min=1), default=None, metavar="N",
+                     help="exit after N messages (exit 1 if the Pico goes away before)")
+    mon.add_argument("--seconds", type=SECONDS, default=None, metavar="S",
                      help="exit after S seconds")
     mon.add_argument("--json", action="store_true", help="one JSON object per message")
     mon.set_defaults(_run=run_monitor)
@@ -53,9 +56,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                      help="simulator world the lidar sees (default: a 4 m × 3 m room)")
     emu.add_argument("--kinematic", action="store_true",
                      help="an ideal robot instead of the simulator's motors and controllers")
-    emu.add_argument("--garble", type=float, default=0.0, metavar="P",
+    emu.add_argument("--garble", type=number(float, min=0, max=1), default=0.0, metavar="P",
                      help="probability that a byte the Pico sends is corrupted")
-    emu.add_argument("--seconds", type=float, default=None, metavar="S", help="stop after S seconds")
+    emu.add_argument("--seconds", type=SECONDS, default=None, metavar="S", help="stop after S seconds")
     emu.add_argument("--preset", choices=sorted(PRESETS), default=None,
                      help="robot description preset (default: mbot-classic)")
     emu.add_argument("--robot-config", metavar="TOML", help="robot description file")
@@ -63,17 +66,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run_monitor(args: argparse.Namespace) -> int:
-    if args.count is not None and args.count < 1:
-        raise MbotLabError("--count must be at least 1")
     printer = _Printer(args.json)
     decoder = MessageDecoder(table(args.legacy))
+    lost = False
     if args.port == "-" or os.path.isfile(args.port):
         errors = _monitor_stream(args, decoder, printer)
     else:
-        errors = _monitor_port(args, printer)
+        errors, lost = _monitor_port(args, printer)
     if args.json:
-        print(json.dumps({"errors": {k: int(v) for k, v in errors.items()},
-                          "messages": printer.count}), flush=True)
+        print(to_json({"errors": {k: int(v) for k, v in errors.items()}, "messages": printer.count},
+                      indent=None), flush=True)
     else:
         bad = {k: int(v) for k, v in errors.items() if v}
         print(f"{printer.count} messages; errors: {bad or 'none'}", flush=True)
@@ -86,6 +88,10 @@ def run_monitor(args: argparse.Namespace) -> int:
         else:
             hint = "nothing arrived: is the Pico flashed with the MBot firmware and powered?"
         print(f"mbot-lab: no messages decoded from {args.port} ({hint})", file=sys.stderr)
+        return 1
+    if lost and args.count is not None and printer.count < args.count:
+        print(f"mbot-lab: the Pico on {args.port} went away after {printer.count} of {args.count} "
+              "messages", file=sys.stderr)
         return 1
     return 0
 
@@ -112,8 +118,12 @@ def _monitor_port(args, printer):
 
     link = PicoLink(args.port, legacy=args.legacy, reconnect=False)
     deadline = None if args.seconds is None else time.monotonic() + args.seconds
+    lost = False
     try:
-        while link.connected and not printer.done(args.count):
+        while not printer.done(args.count):
+            if not link.connected:
+                lost = True
+                break
             if deadline is not None and time.monotonic() > deadline:
                 break
             for msg in link.poll(0.05):
@@ -124,7 +134,7 @@ def _monitor_port(args, printer):
         pass
     finally:
         link.close()
-    return link.errors
+    return link.errors, lost
 
 
 class _Printer:
@@ -138,7 +148,7 @@ class _Printer:
     def show(self, msg) -> None:
         self.count += 1
         if self.as_json:
-            print(json.dumps(msg.as_dict()), flush=True)
+            print(to_json(msg.as_dict(), indent=None), flush=True)
         else:
             fields = " ".join(f"{k}={_fmt(v)}" for k, v in msg.fields.items())
             print(f"{msg.topic} {msg.name} {fields}", flush=True)
@@ -158,7 +168,7 @@ def run_emulate(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
     emu = EmulatedRobot(robot, legacy=args.legacy, lidar=not args.no_lidar, world=args.world,
                         garble=args.garble, dynamics="kinematic" if args.kinematic else "sim")
-    with emu:
+    with emu, _stopped_by_signals():
         print(f"Pico ({'legacy' if args.legacy else 'MBot Classic'} firmware): {emu.serial_path}")
         if emu.lidar_path:
             print(f"RPLidar A1: {emu.lidar_path}")
@@ -175,3 +185,19 @@ def run_emulate(args: argparse.Namespace) -> int:
         pose = emu.pico.true_pose
         print(f"emulated robot at x={pose.x:.3f} m, y={pose.y:.3f} m, theta={pose.theta:.3f} rad")
     return 0
+
+
+@contextmanager
+def _stopped_by_signals(signals=(signal.SIGTERM, signal.SIGHUP)):
+    """Within: SIGTERM (kill, a service manager) and SIGHUP (the terminal closed) raise
+    KeyboardInterrupt like Ctrl-C, so the emulators stop and remove their ptys instead of dying
+    with the folders left in /tmp."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, interrupt) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)

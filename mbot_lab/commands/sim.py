@@ -16,11 +16,14 @@ import dataclasses
 import time
 
 from mbot_lab.bus import Bus
-from mbot_lab.commands._options import add_stack_options, print_json
+from mbot_lab.commands._options import add_stack_options, field_number, number, print_json
+from mbot_lab.config import LidarConfig
 from mbot_lab.errors import MbotLabError
 
 NAME = "sim"
 HELP = "run the simulator headless, record an LCM log"
+EXPLORE_IGNORES = ("record", "drive", "no_lidar", "lidar_rate", "world_odometry", "calibration",
+                   "gyrodometry", "no_noise", "preset", "robot_config")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -30,15 +33,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", choices=("drive", "explore"), default="drive",
                         help="drive: the route or stand still (default); explore: the full stack "
                              "explores and returns home")
-    parser.add_argument("--duration", type=float, default=None, metavar="S",
+    parser.add_argument("--duration", type=number(float, min=0, min_open=True), default=None, metavar="S",
                         help="simulated seconds (default: 30; explore: the time limit, 6000)")
     parser.add_argument("--record", metavar="LOG", help="write every channel to this LCM log")
     parser.add_argument("--drive", choices=("route", "still"), default=None,
                         help="follow the world's route with the motion controller on odometry "
                              "(default when the world has one), or stand still")
     parser.add_argument("--no-lidar", action="store_true", help="switch the lidar off")
-    parser.add_argument("--lidar-rate", type=float, metavar="HZ", default=None,
-                        help="lidar revolutions per second (RPLidar A1: 5.5 default, up to 10)")
+    parser.add_argument("--lidar-rate", type=field_number(LidarConfig, "rate_hz"), metavar="HZ",
+                        default=None, help="lidar revolutions per second (RPLidar A1: 5.5 default, "
+                        "up to 10)")
     parser.add_argument("--world-odometry", action="store_true",
                         help="start ODOMETRY at the start pose (world frame) instead of the origin")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -55,12 +59,8 @@ def run(args: argparse.Namespace) -> int:
     if args.task == "explore":
         return _explore(args)
     args.duration = 30.0 if args.duration is None else args.duration
-    if args.duration <= 0:
-        raise MbotLabError(f"--duration must be positive, got {args.duration}")
     kwargs = sim_kwargs(args)
     if args.lidar_rate is not None:
-        if not 1.0 <= args.lidar_rate <= 20.0:
-            raise MbotLabError(f"--lidar-rate must be between 1 and 20 Hz, got {args.lidar_rate}")
         robot = kwargs["robot"]
         kwargs["robot"] = robot.replace(lidar=dataclasses.replace(robot.lidar, rate_hz=args.lidar_rate))
     sim = SimSource(args.world, lidar=not args.no_lidar, world_odometry=args.world_odometry, **kwargs)
@@ -117,8 +117,10 @@ def _explore(args: argparse.Namespace) -> int:
     from mbot_lab.planning.explore_sim import run_exploration
 
     limit = 6000.0 if args.duration is None else args.duration
-    if limit <= 0:
-        raise MbotLabError(f"--duration must be positive, got {args.duration}")
+    ignored = [f"--{dest.replace('_', '-')}" for dest in EXPLORE_IGNORES if getattr(args, dest, None)]
+    if ignored:
+        raise MbotLabError(f"--task explore runs the simulator's default robot and takes no "
+                           f"{', '.join(ignored)}")
     result = run_exploration(args.world, seed=args.seed, time_limit_s=limit,
                              registry=registry_from_args(args))
     if args.json:

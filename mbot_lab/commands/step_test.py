@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 
-from mbot_lab.commands._options import add_stack_options, print_json
+from mbot_lab.commands._options import add_stack_options, number, print_json
 from mbot_lab.errors import MbotLabError
 
 NAME = "step-test"
@@ -24,13 +24,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     from mbot_lab.sim.options import add_sim_options
 
     what = parser.add_mutually_exclusive_group(required=True)
-    what.add_argument("--wheel", type=float, metavar="V", help="wheel speed step [m/s]")
+    what.add_argument("--wheel", type=number(float), metavar="V", help="wheel speed step [m/s], not 0")
     what.add_argument("--body", action="store_true", help="the report's body-velocity sequences")
-    parser.add_argument("--duration", type=float, default=2.0, metavar="S",
-                        help="length of the wheel step (default 2 s)")
+    parser.add_argument("--duration", type=number(float, min=0.5, min_open=True, max=600), default=2.0,
+                        metavar="S", help="length of the wheel step, over 0.5 s (default 2 s)")
     parser.add_argument("--csv", metavar="FILE", help="write the time series to a CSV file")
     parser.add_argument("--json", action="store_true", help="print JSON")
-    add_sim_options(parser, world="square")
+    add_sim_options(parser, world="square", gyrodometry=False)  # the step test reads true speeds
     add_stack_options(parser)
 
 
@@ -39,10 +39,9 @@ def run(args: argparse.Namespace) -> int:
     from mbot_lab.sim.options import sim_kwargs
 
     kwargs = sim_kwargs(args)
-    kwargs.pop("gyrodometry")
     if args.wheel is not None:
-        if args.wheel == 0 or args.duration <= 0.5:
-            raise MbotLabError("--wheel must be non-zero and --duration longer than 0.5 s")
+        if args.wheel == 0:
+            raise MbotLabError("--wheel must not be 0: a step from rest to rest has no response")
         result = wheel_step_test(args.wheel, args.duration, args.world, **kwargs)
         summary = {"test": "wheel", "setpoint": args.wheel, "left": result["left"],
                    "right": result["right"]}

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 
-from mbot_lab.commands._options import add_stack_options, registry_from_args, robot_from_args
+from mbot_lab.commands._options import (PARTICLES, SEED, add_stack_options, number, registry_from_args,
+                                        robot_from_args)
 from mbot_lab.errors import MbotLabError
 
 NAME = "tui"
@@ -14,23 +15,28 @@ DEFAULT_WORLD = "convex"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from tui.runtime import MAX_SPEED, MIN_SPEED
+
     source = parser.add_argument_group("source (default: the simulator)")
     source.add_argument("--world", default=DEFAULT_WORLD, help=f"simulator world name or file "
                         f"(default: {DEFAULT_WORLD}; see worlds/)")
-    source.add_argument("--seed", type=int, default=0, help="seed of the simulator and the filter")
+    source.add_argument("--seed", type=SEED, default=0, help="seed of the simulator and the filter")
     source.add_argument("--replay", metavar="LOG", help="play an LCM log through the stack")
-    source.add_argument("--speed", type=float, default=1.0, help="replay / simulation speed")
+    source.add_argument("--speed", type=number(float, min=MIN_SPEED, max=MAX_SPEED), default=1.0,
+                        help=f"replay / simulation speed, {MIN_SPEED:g} to {MAX_SPEED:g} (default 1; "
+                             "< and > change it)")
     source.add_argument("--serial", metavar="PORT", help="the Pico: a device, a pty path or 'auto'")
     source.add_argument("--lidar", metavar="PORT", help="the RPLidar's serial port (with --serial)")
     source.add_argument("--legacy", action="store_true", help="the older Pico firmware (with --serial)")
     view = parser.add_argument_group("display")
     view.add_argument("--ascii", action="store_true", help="plain ASCII map for terminals without Unicode")
-    view.add_argument("--fps", type=float, default=None, help="screen refreshes per second "
+    view.add_argument("--fps", type=number(float, min=1, max=60), default=None,
+                      help="screen refreshes per second "
                       "(default 10, 5 over SSH)")
     parser.add_argument("--mode", default=None, choices=("slam", "localization", "mapping", "action"),
                         help="SLAM mode (default: slam; mapping for a log with SLAM_POSE)")
     parser.add_argument("--map", metavar="MAP", help="a .map file for localization mode")
-    parser.add_argument("--particles", type=int, default=300, help="particles of the filter")
+    parser.add_argument("--particles", type=PARTICLES, default=300, help="particles of the filter")
     parser.add_argument("--record-dir", default=".", help="where r writes its LCM logs")
     add_stack_options(parser)
 

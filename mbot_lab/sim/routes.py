@@ -84,11 +84,11 @@ def drive_path(sim, bus: Bus, node: MotionControllerNode, poses, timeout_s: floa
     return True
 
 
-def _make_sim(world, seed, robot, registry, noise, lidar, world_odometry=False):
+def _make_sim(world, seed, robot, registry, noise, lidar, world_odometry=False, **pico):
     from mbot_lab.sources.sim import SimSource
 
     sim = SimSource(world, seed=seed, robot=robot, registry=registry, noise=noise, lidar=lidar,
-                    world_odometry=world_odometry)
+                    world_odometry=world_odometry, **pico)
     bus = Bus()
     sim.attach(bus)
     node = MotionControllerNode(bus, registry=sim.registry, pose_channel=ODOMETRY)
@@ -98,14 +98,17 @@ def _make_sim(world, seed, robot, registry, noise, lidar, world_odometry=False):
 def drive_square(world="square", seed: int = 0, size: float = 1.0, loops: int = 4, *,
                  robot: RobotConfig | None = None, registry: Registry | None = None,
                  noise: SimNoise | None = None, lidar: bool = False,
-                 record: str | Path | None = None) -> dict:
+                 record: str | Path | None = None, calibration=None,
+                 gyrodometry: bool = False) -> dict:
     """Drive `loops` squares of side `size` on odometry; score the end against the truth.
+    `calibration` (a Calibration or its file) and `gyrodometry` go to the simulated Pico (SimSource).
 
     Returns a dict with final_error {position_m, heading_rad} (true end pose vs the start pose),
     odometry_drift_m and odometry_heading_drift_rad (odometry vs truth at the end),
     completed, sim_time_s and distance_m (true path length).
     """
-    sim, bus, node = _make_sim(world, seed, robot, registry, noise, lidar)
+    sim, bus, node = _make_sim(world, seed, robot, registry, noise, lidar, calibration=calibration,
+                               gyrodometry=gyrodometry)
     recorder = Recorder(bus, record, lambda: sim.utime, sim.robot.gyro_units) if record else None
     travelled = TravelMeter(bus, sim.true_pose)
     try:
@@ -118,6 +121,7 @@ def drive_square(world="square", seed: int = 0, size: float = 1.0, loops: int = 
     odometry = sim.odometry_pose
     return {
         "world": sim.world.name, "seed": seed, "size_m": size, "loops": loops,
+        "gyrodometry": gyrodometry, "calibration": None if calibration is None else str(calibration),
         "completed": completed,
         "final_error": {"position_m": truth.distance_to(start),
                         "heading_rad": abs(wrap_angle(truth.theta - start.theta))},

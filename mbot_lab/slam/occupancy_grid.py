@@ -164,11 +164,20 @@ class OccupancyGrid:
                 f"{name}: line 1: bad header {lines[0].strip()!r}, expected "
                 "'origin_x origin_y width height meters_per_cell'") from None
         if width <= 0 or height <= 0 or not (resolution > 0 and math.isfinite(resolution)):
-            raise MapFormatError(f"{name}: line 1: width, height and meters_per_cell must be positive")
+            raise MapFormatError(f"{name}: line 1: width, height and meters_per_cell must be positive "
+                                 f"(got {width}, {height}, {header[4]})")
+        if not (math.isfinite(origin_x) and math.isfinite(origin_y)):
+            raise MapFormatError(f"{name}: line 1: the origin must be finite (got {header[0]}, {header[1]})")
         rows = lines[1:]
         if len(rows) < height:
             raise MapFormatError(f"{name}: line {len(rows) + 2}: the map ends after {len(rows)} of "
                                  f"{height} rows")
+        # Each cell takes a digit and a separator: a header larger than the text is refused before
+        # the grid is allocated (a 10⁶ × 10⁶ header would ask for a terabyte).
+        body = len(text) - len(lines[0])
+        if body < 2 * width * height - 1:
+            raise MapFormatError(f"{name}: line 1: the header declares {width} × {height} cells, "
+                                 f"more than the file's {body} characters can hold")
         cells = np.empty((height, width), dtype=np.int8)
         for y in range(height):
             try:
