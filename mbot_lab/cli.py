@@ -29,9 +29,10 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         # argparse words a bad value "argument --particles: must be ..." (commands._options.Number)
-        sentence = re.sub(r"^argument ([^:]+): must ", r"\1 must ", message)
-        hint = "" if sentence != message else f" (see {self.prog} --help)"
-        self.exit(2, f"{self.prog}: {sentence}{hint}\n")
+        sentence, ranged = re.subn(r"^argument ([^:]+): must ", r"\1 must ", message)
+        if not ranged:  # invalid choice, missing argument ...: the usage is in --help
+            sentence = re.sub(r"^argument ([^:]+): ", r"\1: ", message) + f" (see {self.prog} --help)"
+        self.exit(2, f"{self.prog}: {sentence}\n")
 
 
 class OneLineHelp(argparse.RawDescriptionHelpFormatter):

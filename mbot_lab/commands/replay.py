@@ -39,6 +39,7 @@ NAME = "replay"
 HELP = "mapping, localization or SLAM on a log, scored"
 
 LOG_PREFIX = "LOG/"  # the log's own SLAM channels are replayed under this prefix
+POSE_CHANNELS = (m.TRUE_POSE, m.SLAM_POSE, m.ODOMETRY, m.MBOT_ODOMETRY)  # messages with x, y, θ
 LOG_ODDS_STEP = number(int, min=0, max=127)  # a cell's log-odds is an int8
 MAX_MAP_CELLS = 5000  # a side: 25 M cells, 250 m at 5 cm
 
@@ -50,8 +51,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map-truth", metavar="MAP", help="ground-truth map to score the produced map")
     parser.add_argument("--particles", type=PARTICLES, default=1000, help="particle count (default 1000)")
     parser.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
-    parser.add_argument("--truth", default=m.TRUE_POSE, help="truth channel: TRUE_POSE (default) or SLAM_POSE")
-    parser.add_argument("--pose-channel", default=m.SLAM_POSE,
+    parser.add_argument("--truth", choices=POSE_CHANNELS, default=m.TRUE_POSE,
+                        help="truth channel: TRUE_POSE (default) or SLAM_POSE")
+    parser.add_argument("--pose-channel", choices=POSE_CHANNELS, default=m.SLAM_POSE,
                         help="poses for mapping mode (default SLAM_POSE)")
     parser.add_argument("--odometry", choices=(m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY), default=None,
                         help="the action model's input: the log's ODOMETRY (default when present) or "
@@ -183,7 +185,8 @@ def run(args: argparse.Namespace) -> int:
                     "realtime_factor": source.duration_s / wall if wall > 0 else float("inf"),
                     "truth": args.truth}
     truth = _trajectory(source, args.truth)  # events keep the log's channel names
-    if truth.shape[0] >= 2 and estimate.shape[0] > 0:
+    unscored = _why_unscored(estimate, truth, args.truth)
+    if unscored is None:
         score = score_trajectory(estimate, truth)
         result.update({"rmse": {"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},
                        "time_offset_s": score.time_offset_s, "alignment": list(score.transform),
@@ -197,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
             result["odometry_rmse"] = {"raw": base.raw.as_dict(), "aligned": base.aligned.as_dict()}
     else:
         result["rmse"] = None
-        result["warning"] = f"no {args.truth} poses in the log to score against"
+        result["rmse_reason"] = unscored
     if args.map_truth:
         result["map"] = compare_maps(node.grid, OccupancyGrid.read(args.map_truth)).as_dict()
     if node.filter is not None and node.filter.resets:
@@ -214,6 +217,20 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_text(result)
     return 0
+
+
+def _why_unscored(estimate: np.ndarray, truth: np.ndarray, channel: str) -> str | None:
+    """Why the estimate (K, 4) cannot be scored against the truth (M, 4), or None when it can: the
+    aligned RMSE needs 3 estimated poses within the truth's time span."""
+    if truth.shape[0] < 2:
+        return f"the log has no {channel} poses to score against"
+    if estimate.shape[0] == 0:
+        return "no pose was estimated (no scan was processed)"
+    inside = int(((estimate[:, 0] >= truth[0, 0]) & (estimate[:, 0] <= truth[-1, 0])).sum())
+    if inside < 3:
+        return (f"no {channel} poses overlap the estimate" if inside == 0 else
+                f"only {inside} estimated poses fall within the {channel} poses' time span (3 needed)")
+    return None
 
 
 def _interp(trajectory: np.ndarray, utimes: np.ndarray) -> np.ndarray:
@@ -245,8 +262,8 @@ def _print_text(result: dict) -> None:
             for kind in ("raw", "aligned"):
                 r = result["odometry_rmse"][kind]
                 print(f"  odometry alone {kind:7s}: position {r['position']:.4f} m  theta {r['theta']:.4f} rad")
-    elif result.get("warning"):
-        print(f"  {result['warning']}")
+    elif result.get("rmse_reason"):
+        print(f"  not scored: {result['rmse_reason']}")
     if "map" in result:
         s = result["map"]
         print(f"  map: occupied precision {s['precision']:.3f}, recall {s['recall']:.3f} (within one cell), "

@@ -29,11 +29,13 @@ import numpy as np
 
 from mbot_lab.config import read_toml
 from mbot_lab.errors import ConfigError
+from mbot_lab.ranges import Range
 
 __all__ = ["LinearFit", "Calibration", "fit_line", "fit_calibration", "save_calibration",
            "load_calibration"]
 
 MOVING = 1e-3  # [m/s] below this the wheel is taken as stopped (dead band)
+FINITE = Range(float)  # a line's slope and intercept (a NaN would reach the motors as a duty)
 
 
 @dataclass(frozen=True)
@@ -130,5 +132,8 @@ def load_calibration(path: str | Path) -> Calibration:
                                 float(table.get("r2", math.nan)))
             except (KeyError, TypeError, ValueError):
                 raise ConfigError(f"{path}: missing or bad [{side}.{direction}] slope/intercept") from None
+            for name in ("slope", "intercept"):
+                if problem := FINITE.problem(getattr(fit, name)):
+                    raise ConfigError(f"{path}: [{side}.{direction}] {name} {problem}")
             lines[f"{side}_{direction}"] = fit
     return Calibration(**lines)

@@ -53,3 +53,20 @@ def test_sweep_on_the_simulator_finds_the_motor_model():
         assert fit.r2 > 0.99
         assert fit.slope == pytest.approx(1.0 / motor.k_forward, rel=0.05)
     assert cal.right_forward.intercept > cal.left_forward.intercept   # the right motor's dead band
+
+
+def test_a_non_finite_line_is_refused_by_the_command(tmp_path):
+    """slope = nan is valid TOML; it would reach the motors as a NaN duty."""
+    import subprocess
+    import sys
+
+    cal = Calibration(*(LinearFit(1.3, 0.05, 0.99),) * 4)
+    save_calibration(tmp_path / "c.toml", cal)
+    text = (tmp_path / "c.toml").read_text().replace("slope = 1.3", "slope = nan", 1)
+    (tmp_path / "c.toml").write_text(text)
+    result = subprocess.run([sys.executable, "-m", "mbot_lab.cli", "drive-square", "--loops", "1",
+                             "--calibration", str(tmp_path / "c.toml")], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2
+    assert result.stderr == (f"mbot-lab: {tmp_path / 'c.toml'}: [left.forward] slope must be a finite "
+                             "number (got nan)\n")

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from mbot_lab.cli import main
 from mbot_lab.link.emulator import PicoEmulator
 from mbot_lab.link.frames import encode_frame
@@ -67,3 +69,50 @@ def test_missing_port_is_one_sentence(capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("mbot-lab: Pico serial port /dev/ttyACM_nonexistent does not exist")
     assert "\n" not in err
+
+
+def test_the_pico_going_away_before_count_is_an_error(capsys):
+    import re
+    import threading
+
+    with PicoEmulator() as pico:
+        timer = threading.Timer(0.5, pico.unplug)
+        timer.start()
+        try:
+            code = main(["serial", "monitor", pico.path, "--count", "100000"])
+        finally:
+            timer.cancel()
+    assert code == 1
+    warning, error = capsys.readouterr().err.splitlines()  # the link's own warning, then the verdict
+    assert warning.startswith(f"mbot-lab: warning: lost the Pico on {pico.path}")
+    found = re.fullmatch(rf"mbot-lab: the Pico on {re.escape(pico.path)} went away after (\d+) of 100000 "
+                         r"messages", error)
+    assert found and int(found.group(1)) > 0, error
+
+
+def _start_emulator():
+    import os
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "mbot_lab.cli", "serial", "emulate", "--kinematic"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pico = proc.stdout.readline().rsplit(" ", 1)[-1].strip()
+    lidar = proc.stdout.readline().rsplit(" ", 1)[-1].strip()
+    proc.stdout.readline()  # the "try:" line: both links are up
+    assert os.path.islink(pico) and os.path.islink(lidar)
+    return proc, [os.path.dirname(pico), os.path.dirname(lidar)]
+
+
+@pytest.mark.parametrize("signum", ["SIGTERM", "SIGINT", "SIGHUP"])
+def test_the_emulator_removes_its_links_when_stopped(signum):
+    """Ctrl-C (SIGINT), kill (SIGTERM) and a closed terminal (SIGHUP): the same clean stop."""
+    import os
+    import signal
+
+    proc, folders = _start_emulator()
+    proc.send_signal(getattr(signal, signum))
+    out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0 and "Traceback" not in err
+    assert out.startswith("emulated robot at x=")
+    assert not [f for f in folders if os.path.exists(f)]

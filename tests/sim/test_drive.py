@@ -85,3 +85,26 @@ def test_logs_carry_the_gyro_in_the_firmwares_deg_per_s(tmp_path):
     raw, stack = decode_lcm("MBOT_IMU", events[-1].data), decode("MBOT_IMU", events[-1].data)
     assert raw.gyro[2] == pytest.approx(57.3, abs=5.0)          # deg/s on the wire
     assert stack.gyro[2] == pytest.approx(1.0, abs=0.1)         # rad/s in the stack
+
+
+def test_drive_square_gyrodometry_and_calibration_reach_the_simulated_pico(tmp_path, capsys):
+    """Both options used to be parsed and dropped: the same seed must now drive differently."""
+    import json
+
+    def drive(*options):
+        assert main(["drive-square", "--size", "0.5", "--loops", "1", "--json", *options]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    nominal = drive()
+    gyro = drive("--gyrodometry")
+    assert gyro["gyrodometry"] is True and nominal["gyrodometry"] is False
+    assert gyro["odometry_heading_drift_rad"] != nominal["odometry_heading_drift_rad"]
+    assert gyro["final_error"] != nominal["final_error"]
+
+    cal = tmp_path / "cal.toml"
+    assert main(["calibrate", "--out", str(cal), "--step", "0.25", "--hold", "0.3"]) == 0
+    capsys.readouterr()
+    calibrated = drive("--calibration", str(cal))
+    assert calibrated["calibration"] == str(cal)
+    assert calibrated["final_error"] != nominal["final_error"]
+    assert calibrated["odometry_drift_m"] != nominal["odometry_drift_m"]

@@ -1,5 +1,8 @@
 """The occupancy grid and the `.map` format, on every map of the course."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -71,3 +74,22 @@ def test_malformed_map_names_the_line(text, message):
 def test_missing_map_is_a_clear_error(tmp_path):
     with pytest.raises(MapFormatError, match="no such map file"):
         OccupancyGrid.read(tmp_path / "nope.map")
+
+
+@pytest.mark.parametrize("header, message", [
+    ("0 0 1000000 1000000 0.05", "line 3: the map ends after 1 of 1000000 rows"),
+    ("0 0 1000000000000 1 0.05", "line 1: the header declares 1000000000000 × 1 cells, more than the "
+                                 "file's 5 characters can hold"),
+    ("nan 0 2 1 0.05", "line 1: the origin must be finite (got nan, 0)"),
+    ("0 -inf 2 1 0.05", "line 1: the origin must be finite (got 0, -inf)"),
+    ("0 0 2 1 0", "line 1: width, height and meters_per_cell must be positive (got 2, 1, 0)"),
+    ("0 0 2 1 nan", "line 1: width, height and meters_per_cell must be positive (got 2, 1, nan)"),
+])
+def test_a_bad_header_is_refused_before_the_grid_is_allocated(tmp_path, header, message):
+    """The real command: a huge declared size is a sentence, not a MemoryError (or the OOM killer)."""
+    path = tmp_path / "bad.map"
+    path.write_text(header + "\n0 0\n")
+    result = subprocess.run([sys.executable, "-m", "mbot_lab.cli", "plan", str(path), "--start", "0", "0",
+                             "--goal", "0.05", "0"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr == f"mbot-lab: {path}: {message}\n"
