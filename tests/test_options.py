@@ -137,7 +137,12 @@ def _run(*args):
     (("plan-test", "--robot-radius", "nan"),
      "mbot-lab plan-test: --robot-radius must be a finite number ≥ 0 (got nan)"),
     (("sim", "--lidar-rate", "0"), "mbot-lab sim: --lidar-rate must be a number in [1, 20] (got 0)"),
-    (("drive-square", "--loops", "1.5"), "mbot-lab drive-square: --loops must be an integer ≥ 1 (got '1.5')"),
+    (("drive-square", "--loops", "1.5"), "mbot-lab drive-square: --loops must be an integer in [1, 100] (got '1.5')"),
+    (("drive-square", "--size", "1e6"), "mbot-lab drive-square: --size must be a number in (0, 10] (got 1000000)"),
+    (("replay", str(CONVEX_LOG), "--start", "nan,0,0"),
+     "mbot-lab: --start must be x,y,theta (finite numbers), 'truth' or 'uniform' (got 'nan,0,0')"),
+    (("replay", str(CONVEX_LOG), "--map-size", "1000", "--resolution", "0.005"),
+     "mbot-lab: --map-size / --resolution must give 2 to 5000 cells a side (got 1000 m / 0.005 m = 200000)"),
     (("drive-square", "--seeds", "5-2"),
      "mbot-lab drive-square: --seeds must look like 0-9 or 1,2,5 with seeds ≥ 0 (got '5-2')"),
 ])

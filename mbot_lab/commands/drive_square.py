@@ -21,9 +21,10 @@ HELP = "drive the square with the RTR controller; final error"
 def configure(parser: argparse.ArgumentParser) -> None:
     from mbot_lab.sim.options import add_sim_options
 
-    parser.add_argument("--size", type=number(float, min=0, min_open=True), default=1.0, metavar="M",
-                        help="side [m] (default 1)")
-    parser.add_argument("--loops", type=number(int, min=1), default=4, help="number of loops (default 4)")
+    parser.add_argument("--size", type=number(float, min=0, min_open=True, max=10), default=1.0, metavar="M",
+                        help="side [m], up to 10 (default 1)")
+    parser.add_argument("--loops", type=number(int, min=1, max=100), default=4,
+                        help="number of loops, up to 100 (default 4)")
     parser.add_argument("--seeds", type=seed_list, metavar="A-B|A,B,..", default=None,
                         help="run several seeds (overrides --seed) and report the worst")
     parser.add_argument("--record", metavar="LOG", help="record the (first) run to an LCM log")

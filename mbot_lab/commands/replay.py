@@ -31,6 +31,7 @@ from mbot_lab.config import load_robot_config
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import relative_poses
 from mbot_lab.metrics import compare_maps, score_trajectory
+from mbot_lab.ranges import Range
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
 from mbot_lab.sources.replay import ReplaySource
@@ -40,6 +41,7 @@ HELP = "mapping, localization or SLAM on a log, scored"
 
 LOG_PREFIX = "LOG/"  # the log's own SLAM channels are replayed under this prefix
 POSE_CHANNELS = (m.TRUE_POSE, m.SLAM_POSE, m.ODOMETRY, m.MBOT_ODOMETRY)  # messages with x, y, θ
+COORDINATE = Range(float)  # each of --start's x, y, theta
 LOG_ODDS_STEP = number(int, min=0, max=127)  # a cell's log-odds is an int8
 MAX_MAP_CELLS = 5000  # a side: 25 M cells, 250 m at 5 cm
 
@@ -98,11 +100,12 @@ def _start(text: str, source: ReplaySource | None = None, truth_channel: str = m
         at = np.clip([first_scan], truth[0, 0], truth[-1, 0])
         return tuple(float(v) for v in interpolate_trajectory(truth, at)[0][0])
     try:
-        values = [float(v) for v in text.split(",")]
+        values = [COORDINATE.parse(v) for v in text.split(",")]
         if len(values) != 3:
             raise ValueError
     except ValueError:
-        raise MbotLabError(f"--start must be x,y,theta or 'uniform' (got {text!r})") from None
+        raise MbotLabError(f"--start must be x,y,theta (finite numbers), 'truth' or 'uniform' "
+                           f"(got {text!r})") from None
     return tuple(values)
 
 
@@ -114,6 +117,10 @@ def _trajectory(source: ReplaySource, channel: str) -> np.ndarray:
 def run(args: argparse.Namespace) -> int:
     from mbot_lab.slam.sensor_model import SensorParams
 
+    cells = round(args.map_size / args.resolution)
+    if not 2 <= cells <= MAX_MAP_CELLS:
+        raise MbotLabError(f"--map-size / --resolution must give 2 to {MAX_MAP_CELLS} cells a side "
+                           f"(got {args.map_size:g} m / {args.resolution:g} m = {cells})")
     source = ReplaySource(args.log, exclude=(m.SLAM_MAP, m.SLAM_PARTICLES),
                           remap={m.SLAM_POSE: LOG_PREFIX + m.SLAM_POSE})
     preset_name = args.preset
@@ -148,10 +155,6 @@ def run(args: argparse.Namespace) -> int:
                         map_size_m=args.map_size, meters_per_cell=args.resolution,
                         mapping=registry.load("slam.mapping").MappingParams(hit=args.hit, miss=args.miss),
                         use_gyro=m.MBOT_IMU in channels)
-    cells = round(args.map_size / args.resolution)
-    if not 2 <= cells <= MAX_MAP_CELLS:
-        raise MbotLabError(f"--map-size / --resolution must give 2 to {MAX_MAP_CELLS} cells a side "
-                           f"(got {args.map_size:g} m / {args.resolution:g} m = {cells})")
     node = SlamNode(config, robot=robot, registry=registry, grid=grid)
     bus = Bus()
     writer = None

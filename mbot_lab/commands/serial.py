@@ -169,12 +169,12 @@ def run_emulate(args: argparse.Namespace) -> int:
     emu = EmulatedRobot(robot, legacy=args.legacy, lidar=not args.no_lidar, world=args.world,
                         garble=args.garble, dynamics="kinematic" if args.kinematic else "sim")
     with emu, _stopped_by_signals():
-        print(f"Pico ({'legacy' if args.legacy else 'MBot Classic'} firmware): {emu.serial_path}")
-        if emu.lidar_path:
-            print(f"RPLidar A1: {emu.lidar_path}")
-        lidar = f" --lidar {emu.lidar_path}" if emu.lidar_path else ""
-        print(f"try: mbot-lab tui --serial {emu.serial_path}{lidar}   (Ctrl-C stops)", flush=True)
-        try:
+        try:  # a stop from here on, even during the first lines, ends the same way
+            print(f"Pico ({'legacy' if args.legacy else 'MBot Classic'} firmware): {emu.serial_path}")
+            if emu.lidar_path:
+                print(f"RPLidar A1: {emu.lidar_path}")
+            lidar = f" --lidar {emu.lidar_path}" if emu.lidar_path else ""
+            print(f"try: mbot-lab tui --serial {emu.serial_path}{lidar}   (Ctrl-C stops)", flush=True)
             if args.seconds is None:
                 while True:
                     time.sleep(1.0)
