@@ -25,11 +25,13 @@ import numpy as np
 
 from mbot_lab import messages as m
 from mbot_lab.bus import Bus
-from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
+from mbot_lab.commands._options import (PARTICLES, SEED, add_stack_options, number, print_json,
+                                        registry_from_args)
 from mbot_lab.config import load_robot_config
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import relative_poses
 from mbot_lab.metrics import compare_maps, score_trajectory
+from mbot_lab.ranges import Range
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
 from mbot_lab.sources.replay import ReplaySource
@@ -38,6 +40,10 @@ NAME = "replay"
 HELP = "mapping, localization or SLAM on a log, scored"
 
 LOG_PREFIX = "LOG/"  # the log's own SLAM channels are replayed under this prefix
+POSE_CHANNELS = (m.TRUE_POSE, m.SLAM_POSE, m.ODOMETRY, m.MBOT_ODOMETRY)  # messages with x, y, θ
+COORDINATE = Range(float)  # each of --start's x, y, theta
+LOG_ODDS_STEP = number(int, min=0, max=127)  # a cell's log-odds is an int8
+MAX_MAP_CELLS = 5000  # a side: 25 M cells, 250 m at 5 cm
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -45,25 +51,28 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=MODES, default="slam", help="what to run (default: slam)")
     parser.add_argument("--map", metavar="MAP", help="the map (.map) for localization mode")
     parser.add_argument("--map-truth", metavar="MAP", help="ground-truth map to score the produced map")
-    parser.add_argument("--particles", type=int, default=1000, help="particle count (default 1000)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    parser.add_argument("--truth", default=m.TRUE_POSE, help="truth channel: TRUE_POSE (default) or SLAM_POSE")
-    parser.add_argument("--pose-channel", default=m.SLAM_POSE,
+    parser.add_argument("--particles", type=PARTICLES, default=1000, help="particle count (default 1000)")
+    parser.add_argument("--seed", type=SEED, default=0, help="random seed (default 0)")
+    parser.add_argument("--truth", choices=POSE_CHANNELS, default=m.TRUE_POSE,
+                        help="truth channel: TRUE_POSE (default) or SLAM_POSE")
+    parser.add_argument("--pose-channel", choices=POSE_CHANNELS, default=m.SLAM_POSE,
                         help="poses for mapping mode (default SLAM_POSE)")
     parser.add_argument("--odometry", choices=(m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY), default=None,
                         help="the action model's input: the log's ODOMETRY (default when present) or "
                              "MBOT_ENCODERS integrated here (gyrodometry with MBOT_IMU)")
-    parser.add_argument("--hit", type=int, default=3, help="log-odds added at a hit (default 3)")
-    parser.add_argument("--miss", type=int, default=1, help="log-odds removed along a ray (default 1)")
+    parser.add_argument("--hit", type=LOG_ODDS_STEP, default=3, help="log-odds added at a hit (default 3)")
+    parser.add_argument("--miss", type=LOG_ODDS_STEP, default=1,
+                        help="log-odds removed along a ray (default 1)")
     parser.add_argument("--start", default="0,0,0",
                         help="start pose x,y,theta, 'truth' (the truth channel's pose at the first "
                              "scan: a simulator recording's map frame) or 'uniform' (localization "
                              "over the map's free space); default 0,0,0")
     parser.add_argument("--sensor-model", choices=("likelihood_field", "endpoint"),
                         default="endpoint", help="sensor model: the report's endpoint log-odds model (default) or a likelihood field")
-    parser.add_argument("--resolution", type=float, default=0.05, metavar="M",
+    parser.add_argument("--resolution", type=number(float, min=0.005, max=1.0), default=0.05, metavar="M",
                         help="cell size of the map built by mapping/action/slam (default 0.05 m)")
-    parser.add_argument("--map-size", type=float, default=10.0, metavar="M",
+    parser.add_argument("--map-size", type=number(float, min=0, min_open=True, max=1000), default=10.0,
+                        metavar="M",
                         help="side of the square map built, centred on the origin (default 10 m)")
     parser.add_argument("--out", metavar="DIR", help="write poses.csv, slam.log and map.map here")
     parser.add_argument("--json", action="store_true", help="print JSON")
@@ -91,11 +100,12 @@ def _start(text: str, source: ReplaySource | None = None, truth_channel: str = m
         at = np.clip([first_scan], truth[0, 0], truth[-1, 0])
         return tuple(float(v) for v in interpolate_trajectory(truth, at)[0][0])
     try:
-        values = [float(v) for v in text.split(",")]
+        values = [COORDINATE.parse(v) for v in text.split(",")]
         if len(values) != 3:
             raise ValueError
     except ValueError:
-        raise MbotLabError(f"--start must be x,y,theta or 'uniform' (got {text!r})") from None
+        raise MbotLabError(f"--start must be x,y,theta (finite numbers), 'truth' or 'uniform' "
+                           f"(got {text!r})") from None
     return tuple(values)
 
 
@@ -107,6 +117,10 @@ def _trajectory(source: ReplaySource, channel: str) -> np.ndarray:
 def run(args: argparse.Namespace) -> int:
     from mbot_lab.slam.sensor_model import SensorParams
 
+    cells = round(args.map_size / args.resolution)
+    if not 2 <= cells <= MAX_MAP_CELLS:
+        raise MbotLabError(f"--map-size / --resolution must give 2 to {MAX_MAP_CELLS} cells a side "
+                           f"(got {args.map_size:g} m / {args.resolution:g} m = {cells})")
     source = ReplaySource(args.log, exclude=(m.SLAM_MAP, m.SLAM_PARTICLES),
                           remap={m.SLAM_POSE: LOG_PREFIX + m.SLAM_POSE})
     preset_name = args.preset
@@ -114,8 +128,6 @@ def run(args: argparse.Namespace) -> int:
         preset_name = detect_preset(source)
     robot = load_robot_config(args.robot_config, preset_name=preset_name)
     registry = registry_from_args(args)
-    if args.particles < 1:
-        raise MbotLabError("--particles must be at least 1")
     channels = {ch for _, ch, _ in source.events}
     if m.LIDAR not in channels:
         raise MbotLabError(f"{args.log} has no LIDAR messages to replay")
@@ -143,8 +155,6 @@ def run(args: argparse.Namespace) -> int:
                         map_size_m=args.map_size, meters_per_cell=args.resolution,
                         mapping=registry.load("slam.mapping").MappingParams(hit=args.hit, miss=args.miss),
                         use_gyro=m.MBOT_IMU in channels)
-    if not (0.005 <= args.resolution <= 1.0) or args.map_size <= args.resolution:
-        raise MbotLabError("--resolution must be within [0.005, 1] m and smaller than --map-size")
     node = SlamNode(config, robot=robot, registry=registry, grid=grid)
     bus = Bus()
     writer = None
@@ -178,7 +188,8 @@ def run(args: argparse.Namespace) -> int:
                     "realtime_factor": source.duration_s / wall if wall > 0 else float("inf"),
                     "truth": args.truth}
     truth = _trajectory(source, args.truth)  # events keep the log's channel names
-    if truth.shape[0] >= 2 and estimate.shape[0] > 0:
+    unscored = _why_unscored(estimate, truth, args.truth)
+    if unscored is None:
         score = score_trajectory(estimate, truth)
         result.update({"rmse": {"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},
                        "time_offset_s": score.time_offset_s, "alignment": list(score.transform),
@@ -192,7 +203,7 @@ def run(args: argparse.Namespace) -> int:
             result["odometry_rmse"] = {"raw": base.raw.as_dict(), "aligned": base.aligned.as_dict()}
     else:
         result["rmse"] = None
-        result["warning"] = f"no {args.truth} poses in the log to score against"
+        result["rmse_reason"] = unscored
     if args.map_truth:
         result["map"] = compare_maps(node.grid, OccupancyGrid.read(args.map_truth)).as_dict()
     if node.filter is not None and node.filter.resets:
@@ -209,6 +220,20 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_text(result)
     return 0
+
+
+def _why_unscored(estimate: np.ndarray, truth: np.ndarray, channel: str) -> str | None:
+    """Why the estimate (K, 4) cannot be scored against the truth (M, 4), or None when it can: the
+    aligned RMSE needs 3 estimated poses within the truth's time span."""
+    if truth.shape[0] < 2:
+        return f"the log has no {channel} poses to score against"
+    if estimate.shape[0] == 0:
+        return "no pose was estimated (no scan was processed)"
+    inside = int(((estimate[:, 0] >= truth[0, 0]) & (estimate[:, 0] <= truth[-1, 0])).sum())
+    if inside < 3:
+        return (f"no {channel} poses overlap the estimate" if inside == 0 else
+                f"only {inside} estimated poses fall within the {channel} poses' time span (3 needed)")
+    return None
 
 
 def _interp(trajectory: np.ndarray, utimes: np.ndarray) -> np.ndarray:
@@ -240,8 +265,8 @@ def _print_text(result: dict) -> None:
             for kind in ("raw", "aligned"):
                 r = result["odometry_rmse"][kind]
                 print(f"  odometry alone {kind:7s}: position {r['position']:.4f} m  theta {r['theta']:.4f} rad")
-    elif result.get("warning"):
-        print(f"  {result['warning']}")
+    elif result.get("rmse_reason"):
+        print(f"  not scored: {result['rmse_reason']}")
     if "map" in result:
         s = result["map"]
         print(f"  map: occupied precision {s['precision']:.3f}, recall {s['recall']:.3f} (within one cell), "
