@@ -50,6 +50,14 @@ def build_session(args: argparse.Namespace):
     from tui.runtime import StackRunner
 
     registry = registry_from_args(args)
+    printed = None
+    if registry.student and registry.isolation == "process":
+        # what the student's code prints would land on the screen: it goes to a file instead
+        from dataclasses import replace
+        from pathlib import Path
+
+        printed = Path(args.record_dir) / "mbot-lab-student-output.txt"
+        registry = replace(registry, output=str(printed))
     bus = Bus()
     grid = OccupancyGrid.read(args.map) if args.map else None
     start = (0.0, 0.0, 0.0)
@@ -101,6 +109,8 @@ def build_session(args: argparse.Namespace):
                   odometry_channel=odometry_channel, drive=not args.replay, sensor=sensor)
     runner = StackRunner(source, stack, bus, robot, speed=args.speed, record_dir=args.record_dir,
                          students=tuple(sorted(registry.student)), truth_channel=truth)
+    if printed is not None:
+        runner.log(f"the student's prints go to {printed}")
     return runner
 
 

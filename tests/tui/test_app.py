@@ -87,18 +87,30 @@ def test_goal_click_plans_a_path_and_the_robot_drives_it():
     asyncio.run(scenario())
 
 
-@pytest.mark.parametrize("submission", [None, "raises"])
-def test_a_student_stub_that_raises_is_shown_and_the_app_keeps_running(tmp_path, submission):
+BROKEN = {
+    "raises": ("def sample_action(particles, *args, **kwargs):\n"
+               "    return particles[:, :2]  # forgot theta\n"
+               "def robot_moved(*args, **kwargs):\n"
+               "    raise ValueError('odometry pose must be (3,)')\n", "raised ValueError"),
+    "hangs": ("def sample_action(particles, *args, **kwargs):\n"
+              "    while True:\n"
+              "        pass\n", "has been running for 1 s (limit 1 s)"),
+    "exits": ("def sample_action(particles, *args, **kwargs):\n"
+              "    import os\n"
+              "    os._exit(3)\n", "ended the student's process with exit status 3"),
+}
+
+
+@pytest.mark.parametrize("submission", [None, *BROKEN])
+def test_a_student_stub_that_raises_is_shown_and_the_app_keeps_running(tmp_path, monkeypatch, submission):
     argv = ["--student", "slam.action_model"]
     if submission:  # a filled-in stub with a bug, rather than the unfilled one in assignments/
         stub = tmp_path / "slam" / "action_model.py"
         stub.parent.mkdir()
-        stub.write_text("from mbot_lab.slam.action_model import *  # noqa: F403\n"
-                        "def sample_action(particles, *args, **kwargs):\n"
-                        "    return particles[:, :2]  # forgot theta\n"
-                        "def robot_moved(*args, **kwargs):\n"
-                        "    raise ValueError('odometry pose must be (3,)')\n")
+        stub.write_text("from mbot_lab.slam.action_model import *  # noqa: F403\n" + BROKEN[submission][0])
         argv += ["--submission", str(tmp_path)]
+        (tmp_path / "mbot-lab.toml").write_text('[timeouts]\n"slam.action_model" = 1\n')
+        monkeypatch.chdir(tmp_path)
     app, runner = make_app(*argv)
 
     async def scenario():
@@ -109,6 +121,8 @@ def test_a_student_stub_that_raises_is_shown_and_the_app_keeps_running(tmp_path,
             assert len(errors) == 1, errors
             assert "slam.action_model" in errors[0] and "action_model.py" in errors[0]
             assert ("still the stub" in errors[0]) == (submission is None)
+            if submission:
+                assert BROKEN[submission][1] in errors[0]
             assert runner.snapshot.task == "stopped"
             assert runner.snapshot.students == ("slam.action_model",)
             await pilot.press("w")   # the UI and the rest of the stack still work
