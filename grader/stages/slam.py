@@ -253,3 +253,23 @@ def mapping_replay(ctx: Context) -> Outcome:
     return Outcome(value >= limit, round(value, 4), round(min(reference.precision, reference.recall), 4),
                    f"map precision {score.precision:.3f}, recall {score.recall:.3f} against the arena's "
                    f"map (limit {limit}; the reference {reference.precision:.3f} / {reference.recall:.3f})")
+
+
+@check("slam.particle_filter", "update_time_ratio")
+def update_time_ratio(ctx: Context) -> Outcome:
+    """Table IV: the median update time at 100, 300, 500 and 1000 particles, as a ratio to the
+    reference's measured the same way (behind the same boundary) in the same run; the worst."""
+    from grader.stages.planning import _reference_in_a_process
+    from mbot_lab.experiments.filter_timing import UpdateTiming
+
+    counts = (100, 300, 500, 1000)
+    student = UpdateTiming(ctx.registry)
+    mine = {n: student.median_ms(n, 9) for n in counts}
+    reference = ctx.memo("filter_times", lambda: {
+        n: UpdateTiming(_reference_in_a_process(ctx, "slam.particle_filter")).median_ms(n, 9)
+        for n in counts})
+    ratio = max(mine[n] / reference[n] for n in counts)
+    limit = ctx.threshold or 10.0
+    table = ", ".join(f"{n}: {mine[n]:.2f} ms ({mine[n] / reference[n]:.2f}×)" for n in counts)
+    return Outcome(ratio <= limit, round(ratio, 3), 1.0,
+                   f"update time per particle count {table}; worst ratio {ratio:.2f} (limit {limit:g})")

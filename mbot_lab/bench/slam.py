@@ -13,22 +13,17 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 
 from mbot_lab import messages as m
 from mbot_lab.commands._options import add_stack_options, number, print_json, registry_from_args
-from mbot_lab.config import preset
+from mbot_lab.experiments.filter_timing import LOG, UpdateTiming, median_ms
 from mbot_lab.paths import REPO as PROJECT_ROOT
-from mbot_lab.slam.moving_scan import to_local
-from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.sources.replay import ReplaySource
 
 NAME = "slam"
 HELP = "particle filter, mapping and full-SLAM timings"
 
 COUNTS = (100, 300, 500, 1000, 2000, 5000, 10000)
-LOG = "tests/data/logs/sweep_drive_square_10mx10m_5cm.log"
-MAP = "worlds/maps/sweep_drive_square_10mx10m_5cm.map"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -38,57 +33,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_stack_options(parser)
 
 
-def _median_ms(fn, repeats: int) -> float:
-    fn()  # warm-up
-    samples = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        samples.append(time.perf_counter() - start)
-    return float(np.median(samples) * 1e3)
-
-
 def run(args: argparse.Namespace) -> int:
     registry = registry_from_args(args)
-    robot = preset("botlab-w18")
-    lidar = robot.lidar
-    mapping = registry.load("slam.mapping")
-    sensor = registry.load("slam.sensor_model")
-    pf = registry.load("slam.particle_filter")
-    action = registry.load("slam.action_model")
-    resampling = registry.load("slam.resampling")
-    source = ReplaySource(PROJECT_ROOT / LOG, channels=(m.LIDAR, m.ODOMETRY))
-    scans = [msg for _, ch, msg in source.events if ch == m.LIDAR]
-    odometry = [msg for _, ch, msg in source.events if ch == m.ODOMETRY]
-    scan, prev = scans[70], scans[69]
-    odo_times = np.array([o.utime for o in odometry])
-    def odo_at(t):
-        o = odometry[int(np.clip(np.searchsorted(odo_times, t), 0, len(odometry) - 1))]
-        return np.array([o.x, o.y, o.theta])
-    prev_odo, odo = odo_at(prev.utime), odo_at(scan.utime)
-    grid = OccupancyGrid.read(PROJECT_ROOT / MAP)
-    params = sensor.SensorParams()
-    field = sensor.build_field(grid, params)
-
-    def beams():
-        return mapping.moving_scan(scan, prev_odo, prev.utime, odo, angle_sign=lidar.angle_sign,
-                                   min_range=lidar.min_range, max_range=lidar.max_range)
-
-    local = to_local(beams(), odo)[1]
-    update_ms = {}
-    rng = np.random.default_rng(0)
-    for count in COUNTS:
-        filt = pf.ParticleFilter(action, sensor, resampling, pf.FilterParams(particles=count), rng)
-        filt.initialize_at(prev_odo, std=(0.05, 0.05, 0.05))
-        update_ms[str(count)] = _median_ms(lambda: filt.update(prev_odo, odo, local, field),
-                                           max(5, args.repeats if count <= 2000 else args.repeats // 3))
+    timing = UpdateTiming(registry)
+    robot, mapping, sensor, grid, params = timing.robot, timing.mapping, timing.sensor, timing.grid, timing.params
+    beams, local = timing.beams, timing.local
+    update_ms = {str(count): timing.median_ms(count, max(5, args.repeats if count <= 2000 else args.repeats // 3))
+                 for count in COUNTS}
     work = grid.copy()
 
     def map_update():
         mapping.update_map(work, beams(), mapping.MappingParams())
 
-    mapping_ms = _median_ms(map_update, args.repeats)
-    field_ms = _median_ms(lambda: sensor.build_field(work, params), args.repeats)
+    mapping_ms = median_ms(map_update, args.repeats)
+    field_ms = median_ms(lambda: sensor.build_field(work, params), args.repeats)
     overhead = mapping_ms + field_ms
     # the largest count at 10 Hz: keep doubling past the table until the update (plus mapping and
     # the score-field rebuild) exceeds 100 ms, then interpolate between the last two measurements
@@ -97,9 +55,7 @@ def run(args: argparse.Namespace) -> int:
     count = COUNTS[-1]
     while measured[-1][1] <= budget and count < 400_000:
         count *= 2
-        filt = pf.ParticleFilter(action, sensor, resampling, pf.FilterParams(particles=count), rng)
-        filt.initialize_at(prev_odo, std=(0.05, 0.05, 0.05))
-        measured.append((float(count), _median_ms(lambda: filt.update(prev_odo, odo, local, field), 5)))
+        measured.append((float(count), timing.median_ms(count, 5)))
     below = [(c, t) for c, t in measured if t <= budget]
     above = [(c, t) for c, t in measured if t > budget]
     if not below:
