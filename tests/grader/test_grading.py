@@ -280,18 +280,19 @@ def test_hostile_code_scores_no_more_than_the_stubs_and_leaves_nothing(tmp_path,
     (root / "slam" / "resampling.py").write_text(text)
     rubric = tmp_path / "rubric.toml"
     rubric.write_text(load_rubric().path.read_text().replace("call_timeout_s = 20", "call_timeout_s = 3"))
-    before = _processes()
+    before = _processes(tmp_path)
     result = grade_submission(root, rubric=load_rubric(rubric), stages=["slam.resampling"], cases=cases)
     stage = result["stages"]["slam.resampling"]
     assert stage["score"] == 0, [(c["id"], c["feedback"]) for c in stage["checks"]]
     assert all(c["feedback"] for c in stage["checks"])
     assert not outside.exists()
-    assert _processes() - before == set()
+    assert _processes(tmp_path) - before == set()
 
 
-def _processes() -> set[int]:
+def _processes(tmp_path: Path) -> set[int]:
+    """The student processes (and their forks) of this test: their command line names its folder."""
     return {int(p) for p in os.listdir("/proc") if p.isdigit()
-            and _cmdline(p).startswith(("python", "/")) and "mbot_lab.boundary.child" in _cmdline(p)}
+            and "mbot_lab.boundary.child" in _cmdline(p) and str(tmp_path) in _cmdline(p)}
 
 
 def _cmdline(pid: str) -> str:
