@@ -121,4 +121,6 @@ class PosePanel(LineDiffWidget):
             lines.append(Text.assemble(("yours ", "bold"), (", ".join(snap.students), "green")))
         if snap.recording:
             lines.append(Text.assemble(("rec ", "bold red"), snap.recording))
+            if snap.unrecorded:
+                lines.append(Text(f"{snap.unrecorded} messages could not be encoded", style="yellow"))
         return Group(*lines)

@@ -21,6 +21,7 @@ from typing import Any, Callable
 import numpy as np
 
 from mbot_lab import messages as m
+from mbot_lab.control.kinematics import body_velocity, measured_wheel_speeds, wheel_speeds
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import Pose2D
 from mbot_lab.logs import codec
@@ -66,6 +67,7 @@ class Snapshot:
     rates: dict[str, float] = field(default_factory=dict)
     students: tuple[str, ...] = ()
     recording: str | None = None
+    unrecorded: int = 0        # messages the recording could not encode
     series: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     progress: float | None = None  # replay position in [0, 1]
 
@@ -105,6 +107,7 @@ class StackRunner:
         self._rate_window: dict[str, deque] = {}
         self._series: dict[str, deque] = {}
         self._last_encoders: m.Encoders | None = None
+        self.unrecorded: dict[str, int] = {}   # per channel: messages the recording left out
         self._measured: tuple[float, float] | None = None
         self._ended = False
         self.start_utime = source.utime
@@ -234,25 +237,27 @@ class StackRunner:
             try:
                 self._writer.write(channel, utime, codec.encode(channel, message,
                                                                 gyro_units=self.robot.gyro_units))
-            except (TypeError, KeyError):
-                pass
+            except (TypeError, KeyError) as exc:   # a message the codec cannot encode
+                if channel not in self.unrecorded:
+                    self.log(f"recording: cannot encode {channel} ({exc}); counting what is left out",
+                             "warning")
+                self.unrecorded[channel] = self.unrecorded.get(channel, 0) + 1
 
     def _measure(self, enc: m.Encoders) -> None:
         prev, self._last_encoders = self._last_encoders, enc
-        if prev is None or enc.utime <= prev.utime:
+        speeds = None if prev is None else measured_wheel_speeds(prev, enc, self.robot)
+        if speeds is None:
             return
-        dt = (enc.utime - prev.utime) / 1e6
-        left = enc.left_delta / self.robot.ticks_per_meter("left") / dt
-        right = enc.right_delta / self.robot.ticks_per_meter("right") / dt
-        self._measured = ((left + right) / 2, (right - left) / self.robot.wheelbase)
-        self._append("left wheel [m/s]", enc.utime, left)
-        self._append("right wheel [m/s]", enc.utime, right)
+        wheelbase = self.robot.wheelbase
+        self._measured = body_velocity(*speeds, wheelbase)
+        self._append("left wheel [m/s]", enc.utime, speeds[0])
+        self._append("right wheel [m/s]", enc.utime, speeds[1])
         cmd = self._latest.get(m.MBOT_MOTOR_COMMAND)
         if cmd is not None:
-            half = cmd.angular_v * self.robot.wheelbase / 2
-            self._append("left setpoint [m/s]", enc.utime, cmd.trans_v - half)
-            self._append("right setpoint [m/s]", enc.utime, cmd.trans_v + half)
-        update = getattr(self.stack, "last_update_ms", None)
+            left, right = wheel_speeds(cmd.trans_v, cmd.angular_v, wheelbase)
+            self._append("left setpoint [m/s]", enc.utime, left)
+            self._append("right setpoint [m/s]", enc.utime, right)
+        update = self.stack.last_update_ms
         if update is not None:
             self._append("filter update [ms]", enc.utime, update)
 
@@ -289,7 +294,8 @@ class StackRunner:
             goal=stack.goal, frontiers=stack.frontier_points(), command=latest.get(m.MBOT_MOTOR_COMMAND),
             measured=self._measured, task=stack.task, task_reason=stack.task_reason,
             rates=self._rates(), students=self.students,
-            recording=None if self._writer is None else str(self._writer.path), series=series,
+            recording=None if self._writer is None else str(self._writer.path),
+            unrecorded=sum(self.unrecorded.values()), series=series,
             progress=getattr(self.source, "progress", None),
         )
 
@@ -301,10 +307,14 @@ class StackRunner:
             return
         name = datetime.now().strftime("mbot-lab-%Y%m%d-%H%M%S.log")
         self._writer = LogWriter(self.record_dir / name)
+        self.unrecorded = {}
         self.log(f"recording to {self._writer.path}")
 
     def _close_recording(self) -> None:
         if self._writer is not None:
             self._writer.close()
-            self.log(f"recorded {self._writer.count} messages to {self._writer.path}")
+            left_out = sum(self.unrecorded.values())
+            self.log(f"recorded {self._writer.count} messages to {self._writer.path}"
+                     + (f" ({left_out} could not be encoded)" if left_out else ""),
+                     "warning" if left_out else "info")
             self._writer = None

@@ -3,7 +3,8 @@
 ``mbot-lab bench planning [--movingai DIR] [--repeats N] [--json]`` prints JSON with:
 
 - ``movingai``: per map, the scenarios run, how many returned a path of the optimal length (within
-  1e-3 of the .scen value), the worst error, and the median / max time of `plan_cells`.
+  1e-3 of the .scen value), the worst error, and the median / max time of `plan_cells`'s search
+  (`mbot_lab.planning.jps.CellSearch`, its per-grid index prepared once per map).
 - ``peers``: the BotLab A* cases (robot radius 0.1 m applied as blocked cells) planned by
   `plan_cells` and by tcod's Pathfinder on a CustomGraph, networkx.astar_path and a plain heapq A*,
   all with the same semantics (8-connected, octile, no corner cutting). Every planner gets its
@@ -27,7 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from mbot_lab.commands._options import number, print_json
-from mbot_lab.components import REFERENCE
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import ASTAR, MOVINGAI
 
@@ -52,10 +52,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    astar = REFERENCE.load("planning.astar")
-    out = {"movingai": movingai_benchmark(Path(args.movingai), astar.plan_cells)}
+    out = {"movingai": movingai_benchmark(Path(args.movingai))}
     if not args.no_peers:
-        out["peers"] = peer_benchmark(Path(args.astar), astar, args.repeats, args.slow_repeats)
+        out["peers"] = peer_benchmark(Path(args.astar), args.repeats, args.slow_repeats)
     print_json(out)
     return 0
 
@@ -63,8 +62,9 @@ def run(args: argparse.Namespace) -> int:
 # -- MovingAI ------------------------------------------------------------------------------------
 
 
-def movingai_benchmark(folder: Path, plan_cells, tolerance: float = 1e-3) -> dict:
+def movingai_benchmark(folder: Path, tolerance: float = 1e-3) -> dict:
     from mbot_lab.planning.astar import path_length
+    from mbot_lab.planning.jps import CellSearch
     from mbot_lab.planning.movingai import read_map, read_scenarios
 
     scen_files = sorted(folder.glob("*.scen"))
@@ -75,12 +75,11 @@ def movingai_benchmark(folder: Path, plan_cells, tolerance: float = 1e-3) -> dic
     for scen in scen_files:
         scenarios = read_scenarios(scen)
         for name in sorted({s.map_name for s in scenarios}):
-            blocked = read_map(folder / name)
-            plan_cells(blocked, (0, 0), (0, 0))  # build the per-grid index outside the timing
+            search = CellSearch(read_map(folder / name))   # the per-grid index, outside the timing
             times, errors, failures = [], [], []
             for s in (s for s in scenarios if s.map_name == name):
                 t0 = time.perf_counter()
-                path = plan_cells(blocked, s.start, s.goal)
+                path = search.path(s.start, s.goal)
                 times.append(time.perf_counter() - t0)
                 length = path_length(path) if path is not None else math.inf
                 errors.append(abs(length - s.optimal))
@@ -248,13 +247,13 @@ class _Heapq:
 class _Ours:
     name = "ours"
 
-    def __init__(self, blocked, plan_cells):
-        self.blocked = blocked
-        self.plan_cells = plan_cells
-        plan_cells(blocked, (0, 0), (0, 0))  # builds and memoises the per-grid index
+    def __init__(self, blocked):
+        from mbot_lab.planning.jps import CellSearch
+
+        self.search = CellSearch(blocked)   # the per-grid index
 
     def __call__(self, start, goal):
-        return self.plan_cells(self.blocked, start, goal)
+        return self.search.path(start, goal)
 
 
 def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
@@ -281,10 +280,9 @@ def available_peers() -> dict:
     return peers
 
 
-def peer_benchmark(folder: Path, astar, repeats: int = 7, slow_repeats: int = 1) -> dict:
+def peer_benchmark(folder: Path, repeats: int = 7, slow_repeats: int = 1) -> dict:
     from mbot_lab.planning.astar import path_length
 
-    plan_cells = astar.plan_cells
     peers = available_peers()
     names = ["ours"] + [n for n in ("tcod", "networkx", "heapq") if n in peers]
     missing = [n for n in ("tcod", "networkx") if n not in peers]
@@ -299,7 +297,7 @@ def peer_benchmark(folder: Path, astar, repeats: int = 7, slow_repeats: int = 1)
             runner = None
             gc.collect()   # freeing the previous peer's graph (networkx: ~1 s) is not this one's setup
             t0 = time.perf_counter()
-            runner = _Ours(blocked, plan_cells) if name == "ours" else peers[name](blocked)
+            runner = _Ours(blocked) if name == "ours" else peers[name](blocked)
             setup[name][grid] = (time.perf_counter() - t0) * 1e3
             n_rep = repeats if name in ("ours", "tcod") else slow_repeats
             for number, s, g, should in cases:

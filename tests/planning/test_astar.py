@@ -9,8 +9,9 @@ from mbot_lab.errors import StubNotImplemented
 from mbot_lab.paths import MOVINGAI
 from mbot_lab.planning import astar
 from mbot_lab.planning.astar import (GOAL_BLOCKED, GOAL_OUTSIDE, START_BLOCKED, START_OUTSIDE,
-                                     UNREACHABLE, PlannerParams, Planner, _grid_graph, path_is_safe,
+                                     UNREACHABLE, PlannerParams, Planner, path_is_safe,
                                      path_length, plan, plan_cells)
+from mbot_lab.planning.grid_graph import grid_graph, octile_distance
 from mbot_lab.planning.movingai import read_map, read_scenarios
 from mbot_lab.planning.obstacle_distance import obstacle_distances
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
@@ -36,7 +37,7 @@ def test_plan_cells_is_optimal_against_dijkstra_on_random_grids(diagonal):
         if len(free) < 2:
             continue
         s, g = (tuple(map(int, p)) for p in free[rng.choice(len(free), 2, replace=False)])
-        graph = _grid_graph(~blocked, diagonal=diagonal)
+        graph = grid_graph(~blocked, diagonal=diagonal)
         best = dijkstra(graph, indices=s[0] * cols + s[1])[g[0] * cols + g[1]]
         path = plan_cells(blocked, s, g, diagonal=diagonal)
         if not np.isfinite(best):
@@ -138,7 +139,7 @@ def test_the_stub_says_what_to_write():
 def test_octile_heuristic_is_exact_on_a_free_grid():
     blocked = np.zeros((30, 40), bool)
     path = plan_cells(blocked, (3, 2), (20, 37))
-    assert math.isclose(path_length(path), astar.octile_distance((3, 2), (20, 37)))
+    assert math.isclose(path_length(path), octile_distance((3, 2), (20, 37)))
 
 
 def test_plan_cells_is_optimal_on_rooms_and_rectangles_with_inflated_walls():
@@ -160,7 +161,7 @@ def test_plan_cells_is_optimal_on_rooms_and_rectangles_with_inflated_walls():
         free = np.argwhere(~blocked)
         if len(free) < 2:
             continue
-        graph = _grid_graph(~blocked)
+        graph = grid_graph(~blocked)
         cols = blocked.shape[1]
         for _ in range(5):
             s, g = (tuple(map(int, p)) for p in free[rng.choice(len(free), 2, replace=False)])

@@ -34,12 +34,11 @@ def test_plan_one_path_and_no_path_exit_codes(capsys):
 
 def test_bench_runs_without_the_optional_peers(monkeypatch):
     from mbot_lab.bench import planning as bench
-    from mbot_lab.planning import astar
 
     for name in ("tcod", "tcod.path", "networkx"):
         monkeypatch.setitem(sys.modules, name, None)   # import now raises ImportError
     assert set(bench.available_peers()) == {"heapq"}
-    result = bench.peer_benchmark(ASTAR, astar, repeats=1, slow_repeats=1)
+    result = bench.peer_benchmark(ASTAR, repeats=1, slow_repeats=1)
     assert result["skipped_peers"] == ["tcod", "networkx"]
     assert result["ours_matches_should_exist"] and result["cases"] == 23
     assert result["planners"]["heapq"]["max_length_difference_to_ours"] < 1e-9
@@ -48,7 +47,6 @@ def test_bench_runs_without_the_optional_peers(monkeypatch):
 
 def test_bench_movingai_reports_every_scenario_optimal():
     from mbot_lab.bench.planning import movingai_benchmark
-    from mbot_lab.planning.astar import plan_cells
 
-    result = movingai_benchmark(MOVINGAI, plan_cells)
+    result = movingai_benchmark(MOVINGAI)
     assert result["scenarios"] == result["optimal"] == 591 and result["all_optimal"]

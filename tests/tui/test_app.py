@@ -205,3 +205,20 @@ def test_m_cycles_the_slam_modes_and_r_records_a_log(tmp_path):
     channels = summarize(logs[0]).channels
     for name in ("LIDAR", "MBOT_ENCODERS", "ODOMETRY", "TRUE_POSE", "SLAM_POSE", "MBOT_MOTOR_COMMAND"):
         assert channels[name].count > 0 and channels[name].bad_fingerprints == 0, name
+
+
+def test_a_message_the_recording_cannot_encode_is_counted_and_shown(tmp_path):
+    from mbot_lab.geometry import Pose2D
+    from mbot_lab.messages import TRUE_POSE
+
+    _, runner = make_app("--record-dir", str(tmp_path))
+    runner.toggle_recording()
+    runner.step_once()                                  # the request runs on the worker's turn
+    for _ in range(2):
+        runner.bus.publish(TRUE_POSE, Pose2D(None, 0.0))   # x is not a number: no LCM message
+    runner.run_for(0.0)                                 # a new snapshot, no step
+    assert runner.snapshot.unrecorded == 2
+    warnings = [e.text for e in runner.events if e.level == "warning"]
+    assert sum("cannot encode TRUE_POSE" in t for t in warnings) == 1   # said once, then counted
+    runner.stop()
+    assert "(2 could not be encoded)" in runner.events[-1].text

@@ -1,0 +1,89 @@
+"""The planner's fast paths find paths exactly as cheap as the plain A* (`astar.a_star`).
+
+Jump Point Search (`planning.jps`) for the distance cost and scipy's Dijkstra on the sparse grid
+graph (`planning.grid_graph`) for the wall cost, on every BotLab A* case (worlds/astar) and every
+MovingAI scenario (worlds/movingai).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from mbot_lab.paths import MOVINGAI
+from mbot_lab.planning.astar import OK, Planner, PlannerParams, a_star, path_length
+from mbot_lab.planning.botlab_cases import GRIDS, grid_path, read_cases
+from mbot_lab.planning.jps import CellSearch
+from mbot_lab.planning.movingai import read_map, read_scenarios
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+UNPRUNED = PlannerParams(prune=False)
+
+
+def _botlab_cases(name):
+    grid = OccupancyGrid.read(grid_path(name))
+    planner = Planner(grid, UNPRUNED)
+    for case in read_cases(name):
+        reason, s, g = planner.check(case.start, case.goal)
+        if s is not None and g is not None:
+            yield planner, case, reason, s, g
+
+
+def _movingai_grids():
+    for scen in sorted(MOVINGAI.glob("*.scen")):
+        scenarios = read_scenarios(scen)
+        blocked = read_map(MOVINGAI / scenarios[0].map_name)
+        # the map as an occupancy grid whose obstacles are the blocked cells (radius 0: nothing else)
+        grid = OccupancyGrid(np.where(blocked, 100, -100).astype(np.int8), 0.0, 0.0, 0.05)
+        yield blocked, Planner(grid, PlannerParams(robot_radius=0.0, prune=False)), scenarios
+
+
+def _metres(planner, cell):
+    x, y = planner.grid.cell_to_world(cell[1], cell[0])
+    return float(x), float(y)
+
+
+def _assert_same_cost(planner, fast, plain):
+    assert (fast is None) == (plain is None)
+    if plain is not None:
+        assert math.isclose(planner.cost_of(np.asarray(fast)), planner.cost_of(np.asarray(plain)),
+                            rel_tol=0.0, abs_tol=1e-9)
+
+
+@pytest.mark.parametrize("name", GRIDS)
+def test_jump_point_search_is_as_short_as_a_star_on_the_botlab_cases(name):
+    checked = 0
+    for planner, case, reason, s, g in _botlab_cases(name):
+        fast, plain = CellSearch(planner.blocked).path(s, g), a_star(planner.blocked, s, g)
+        assert (plain is not None) == (reason == OK) == case.should_exist
+        if plain is not None:
+            assert abs(path_length(fast) - path_length(plain)) <= 1e-9
+            checked += 1
+    assert checked == sum(c.should_exist for c in read_cases(name))
+
+
+@pytest.mark.parametrize("name", GRIDS)
+def test_the_wall_cost_dijkstra_is_as_cheap_as_a_star_on_the_botlab_cases(name):
+    for planner, case, reason, s, g in _botlab_cases(name):
+        result = planner.plan(case.start, case.goal)
+        plain = a_star(planner.blocked, s, g, planner.cell_cost)
+        _assert_same_cost(planner, result.cells if result.ok else None, plain)
+        if plain is not None:
+            assert math.isclose(result.cost, planner.cost_of(np.asarray(plain)), abs_tol=1e-9)
+
+
+def test_both_fast_paths_are_as_cheap_as_a_star_on_the_movingai_scenarios():
+    checked = 0
+    for blocked, planner, scenarios in _movingai_grids():
+        assert np.array_equal(planner.blocked, blocked)
+        search = CellSearch(blocked)
+        for sc in scenarios:
+            plain = a_star(blocked, sc.start, sc.goal)
+            assert abs(path_length(search.path(sc.start, sc.goal)) - path_length(plain)) <= 1e-9
+            assert abs(path_length(plain) - sc.optimal) <= 1e-3
+            result = planner.plan(_metres(planner, sc.start), _metres(planner, sc.goal))
+            weighted = a_star(blocked, sc.start, sc.goal, planner.cell_cost)
+            assert result.ok
+            _assert_same_cost(planner, result.cells, weighted)
+            checked += 1
+    assert checked == 591
