@@ -19,7 +19,7 @@ import numpy as np
 from rich.segment import Segment
 from rich.style import Style
 from textual.events import Click, Resize
-from textual.geometry import Region, Size
+from textual.geometry import Size
 from textual.message import Message
 from textual.reactive import reactive
 from textual.strip import Strip
@@ -27,6 +27,7 @@ from textual.widget import Widget
 
 from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
+from tui.panels import repaint_changed_lines
 
 # Pixel codes, in drawing priority of the grid: unknown < free < occupied (max-pooling keeps walls).
 UNKNOWN, FREE, OCCUPIED, PARTICLE, PATH, FRONTIER, OUTSIDE = range(7)
@@ -63,22 +64,31 @@ class MapScene:
 
 @dataclass
 class Viewport:
-    """The window onto the world: centre [m] and metres per pixel."""
+    """The window onto the world: centre [m] and metres per pixel (across; a pixel is `y_scale`
+    times as tall as it is wide: 1 with half blocks, 2 with one ASCII character per pixel).
+
+    The one mapping between the world and a `width_px` × `height_px` image whose row 0 is at the
+    top, centred on (center_x, center_y)::
+
+        col = (x − center_x) / mpp + width_px / 2,   row = (center_y − y) / (mpp · y_scale) + height_px / 2
+    """
 
     center_x: float = 0.0
     center_y: float = 0.0
     meters_per_pixel: float = 0.1
 
-    def pixel_of(self, x, y, width_px: int, height_px: int):
-        """Pixel column and row (row 0 at the top) of world point(s)."""
+    def pixel_of(self, x, y, width_px: int, height_px: int, y_scale: float = 1.0):
+        """Pixel column and row (int64, row 0 at the top) of world point(s) [m]."""
         col = np.floor((np.asarray(x) - self.center_x) / self.meters_per_pixel + width_px / 2)
-        row = np.floor((self.center_y - np.asarray(y)) / self.meters_per_pixel + height_px / 2)
+        row = np.floor((self.center_y - np.asarray(y)) / (self.meters_per_pixel * y_scale)
+                       + height_px / 2)
         return col.astype(np.int64), row.astype(np.int64)
 
-    def world_of(self, col: float, row: float, width_px: int, height_px: int) -> tuple[float, float]:
-        """World point at the centre of a pixel."""
-        x = self.center_x + (col + 0.5 - width_px / 2) * self.meters_per_pixel
-        y = self.center_y - (row + 0.5 - height_px / 2) * self.meters_per_pixel
+    def world_of(self, col, row, width_px: int, height_px: int, y_scale: float = 1.0):
+        """World point [m] at image coordinates (col, row): integers are pixels' top-left corners,
+        so a pixel's centre is (col + 0.5, row + 0.5)."""
+        x = self.center_x + (col - width_px / 2) * self.meters_per_pixel
+        y = self.center_y - (row - height_px / 2) * self.meters_per_pixel * y_scale
         return x, y
 
 
@@ -112,11 +122,20 @@ class MapRenderer:
         self.ascii = ascii
         self._pyramid: _Pyramid | None = None
         self._pyramid_key: tuple | None = None
-        self._styles: dict[int, Style] = {}
+        self._styles: dict[object, Style] = {}   # by pixel key, or (glyph colour, pixel key)
+
+    @property
+    def y_scale(self) -> float:
+        """Height of a pixel in widths: an ASCII character is one pixel, a half block two."""
+        return 2.0 if self.ascii else 1.0
+
+    def pixel_rows(self, height: int) -> int:
+        """Pixel rows of `height` terminal lines."""
+        return height if self.ascii else 2 * height
 
     def pixels(self, scene: MapScene, view: Viewport, width: int, height: int) -> np.ndarray:
         """(rows, width) uint8 pixel codes of the grid and the point overlays."""
-        rows = height if self.ascii else 2 * height
+        rows = self.pixel_rows(height)
         img = np.full((rows, width), OUTSIDE, dtype=np.uint8)
         grid = scene.grid
         if grid is not None:
@@ -124,12 +143,11 @@ class MapRenderer:
             if key != self._pyramid_key:
                 self._pyramid, self._pyramid_key = _Pyramid.of(grid), key
             img = self._sample(view, width, rows)
-        y_scale = 2.0 if self.ascii else 1.0
-        self._plot_points(img, scene.frontiers, FRONTIER, view, width, rows, y_scale)
+        self._plot_points(img, scene.frontiers, FRONTIER, view)
         if scene.path is not None and len(scene.path) > 1:
             self._plot_points(img, _densify(np.asarray(scene.path)[:, :2], view.meters_per_pixel / 2),
-                              PATH, view, width, rows, y_scale)
-        self._plot_points(img, scene.particles, PARTICLE, view, width, rows, y_scale)
+                              PATH, view)
+        self._plot_points(img, scene.particles, PARTICLE, view)
         return img
 
     def _sample(self, view: Viewport, width: int, rows: int) -> np.ndarray:
@@ -137,7 +155,7 @@ class MapRenderer:
         the pixel's footprint, so every wall cell lands in some pixel at any zoom and offset."""
         pyramid = self._pyramid
         x_step = view.meters_per_pixel
-        y_step = x_step * (2.0 if self.ascii else 1.0)
+        y_step = x_step * self.y_scale
         level = 0
         while (level + 1 < len(pyramid.levels)
                and pyramid.resolution * 2 ** (level + 1) <= x_step):
@@ -146,8 +164,8 @@ class MapRenderer:
         cell = pyramid.resolution * 2 ** level
         # strictly less than one cell between samples, so float rounding cannot skip a cell
         kx, ky = (int(step / cell + 1e-9) + 1 for step in (x_step, y_step))
-        left = view.center_x + (np.arange(width) - width / 2) * x_step
-        top = view.center_y - (np.arange(rows) - rows / 2) * y_step
+        left, _ = view.world_of(np.arange(width), 0, width, rows, self.y_scale)   # pixels' corners
+        _, top = view.world_of(0, np.arange(rows), width, rows, self.y_scale)
         xs = left[:, None] + (np.arange(kx) + 0.5) / kx * x_step            # (width, kx)
         ys = top[:, None] - (np.arange(ky) + 0.5) / ky * y_step             # (rows, ky)
         cols = np.floor((xs - pyramid.origin[0]) / cell).astype(np.int64)
@@ -160,36 +178,33 @@ class MapRenderer:
         samples = np.where(inside, samples, -1).max(axis=(1, 3))             # (rows, width)
         return np.where(samples < 0, OUTSIDE, samples).astype(np.uint8)
 
-    @staticmethod
-    def _plot_points(img, points, code, view, width, rows, y_scale) -> None:
+    def _plot_points(self, img, points, code, view) -> None:
         if points is None or len(points) == 0:
             return
         points = np.asarray(points)
-        col = np.floor((points[:, 0] - view.center_x) / view.meters_per_pixel + width / 2)
-        row = np.floor((view.center_y - points[:, 1]) / (view.meters_per_pixel * y_scale) + rows / 2)
+        rows, width = img.shape
+        col, row = view.pixel_of(points[:, 0], points[:, 1], width, rows, self.y_scale)
         ok = (col >= 0) & (col < width) & (row >= 0) & (row < rows)
-        img[row[ok].astype(np.int64), col[ok].astype(np.int64)] = code
+        img[row[ok], col[ok]] = code
 
     def glyphs(self, scene: MapScene, view: Viewport, width: int, height: int) -> dict:
         """Terminal cells drawn as glyphs: {(col, line): (char, colour)}; later entries win."""
-        out = {}
-        px_rows = height if self.ascii else 2 * height
-        y_scale = 2.0 if self.ascii else 1.0
+        marks = []
         for name in ("odometry", "truth", "slam"):
             pose = getattr(scene, name)
-            if pose is None:
-                continue
-            col, row = _cell_of(pose.x, pose.y, view, width, px_rows, y_scale)
-            line = row if self.ascii else row // 2
-            if 0 <= col < width and 0 <= line < height:
+            if pose is not None:
                 arrows, ascii_arrows, colour = GLYPHS[name]
                 octant = int(round(pose.theta / (math.pi / 4))) % 8
-                out[(col, line)] = ((ascii_arrows if self.ascii else arrows)[octant], colour)
+                marks.append((pose.x, pose.y, (ascii_arrows if self.ascii else arrows)[octant], colour))
         if scene.goal is not None:
-            col, row = _cell_of(scene.goal[0], scene.goal[1], view, width, px_rows, y_scale)
-            line = row if self.ascii else row // 2
+            marks.append((scene.goal[0], scene.goal[1],
+                          GOAL_GLYPH[1] if self.ascii else GOAL_GLYPH[0], GOAL_GLYPH[2]))
+        out = {}
+        for x, y, char, colour in marks:
+            col, row = view.pixel_of(x, y, width, self.pixel_rows(height), self.y_scale)
+            col, line = int(col), int(row if self.ascii else row // 2)
             if 0 <= col < width and 0 <= line < height:
-                out[(col, line)] = (GOAL_GLYPH[1] if self.ascii else GOAL_GLYPH[0], GOAL_GLYPH[2])
+                out[(col, line)] = (char, colour)
         return out
 
     def render(self, scene: MapScene, view: Viewport, width: int, height: int) -> list[Strip]:
@@ -249,19 +264,13 @@ class MapRenderer:
         return style
 
     def _glyph_style(self, colour: str, key: int) -> Style:
-        cache_key = hash((colour, key))
+        cache_key = (colour, key)
         style = self._styles.get(cache_key)
         if style is None:
             bg = None if self.ascii else PIXEL_COLORS[key & 15]
             style = Style(color=colour, bgcolor=bg, bold=True)
             self._styles[cache_key] = style
         return style
-
-
-def _cell_of(x, y, view, width, px_rows, y_scale):
-    col = math.floor((x - view.center_x) / view.meters_per_pixel + width / 2)
-    row = math.floor((view.center_y - y) / (view.meters_per_pixel * y_scale) + px_rows / 2)
-    return col, row
 
 
 def _densify(points: np.ndarray, step: float) -> np.ndarray:
@@ -342,9 +351,8 @@ class MapView(Widget, can_focus=True):
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
         half_w = max(x1 - x0 + 2 * margin, min_extent) / 2
         half_h = max(y1 - y0 + 2 * margin, min_extent) / 2
-        rows = self.size.height * (1 if self.renderer.ascii else 2)
-        y_scale = 2 if self.renderer.ascii else 1
-        need = max(2 * half_w / self.size.width, 2 * half_h / (rows * y_scale))
+        rows = self.renderer.pixel_rows(self.size.height)
+        need = max(2 * half_w / self.size.width, 2 * half_h / (rows * self.renderer.y_scale))
         self.zoom = next((i for i, z in enumerate(ZOOM_LEVELS) if z >= need), len(ZOOM_LEVELS) - 1)
         self.view.center_x, self.view.center_y = cx, cy
         self._redraw(full=True)
@@ -372,10 +380,9 @@ class MapView(Widget, can_focus=True):
         width, height = self.size.width, self.size.height
         if width == 0:
             return
-        y_scale = 2 if self.renderer.ascii else 1
-        rows = height if self.renderer.ascii else 2 * height
+        rows = self.renderer.pixel_rows(height)
         half_w = width / 2 * self.view.meters_per_pixel
-        half_h = rows / 2 * self.view.meters_per_pixel * y_scale
+        half_h = rows / 2 * self.view.meters_per_pixel * self.renderer.y_scale
         if (abs(pose.x - self.view.center_x) > half_w / 2
                 or abs(pose.y - self.view.center_y) > half_h / 2):
             self.view.center_x, self.view.center_y = pose.x, pose.y
@@ -387,12 +394,10 @@ class MapView(Widget, can_focus=True):
         lines = self.renderer.render(self.scene, self.view, width, height)
         old = self._lines
         self._lines = lines
-        if full or len(old) != len(lines):
+        if full:
             self.refresh()
-            return
-        for y, (a, b) in enumerate(zip(old, lines)):
-            if a._segments != b._segments:
-                self.refresh(Region(0, y, width, 1))
+        else:
+            repaint_changed_lines(self, old, lines)
 
     def on_resize(self, event: Resize) -> None:
         self._redraw(full=True)
@@ -413,10 +418,8 @@ class MapView(Widget, can_focus=True):
         if offset is None:
             return
         width, height = self.size.width, self.size.height
-        if self.renderer.ascii:
-            x, y = self.view.world_of(offset.x, offset.y, width, height)
-            # ASCII rows are two pixels tall: scale the vertical offset from the centre.
-            y = self.view.center_y - (offset.y + 0.5 - height / 2) * 2 * self.view.meters_per_pixel
-        else:
-            x, y = self.view.world_of(offset.x, 2 * offset.y + 0.5, width, 2 * height)
+        # the centre of the terminal cell: between its two stacked pixels with half blocks
+        line_centre = offset.y + 0.5 if self.renderer.ascii else 2 * offset.y + 1.0
+        x, y = self.view.world_of(offset.x + 0.5, line_centre, width,
+                                  self.renderer.pixel_rows(height), self.renderer.y_scale)
         self.post_message(self.Clicked(x, y))

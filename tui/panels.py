@@ -26,6 +26,17 @@ def _pose_row(table: Table, label: str, pose, style: str) -> None:
                       f"{math.degrees(pose.theta):6.1f}°")
 
 
+def repaint_changed_lines(widget: Widget, old: list[Strip], new: list[Strip]) -> None:
+    """Refresh the lines of `widget` whose strips differ (all of it when the line count changed)."""
+    if len(old) != len(new):
+        widget.refresh()
+        return
+    width = widget.size.width
+    for y, (a, b) in enumerate(zip(old, new)):
+        if a != b:
+            widget.refresh(Region(0, y, width, 1))
+
+
 class LineDiffWidget(Widget):
     """Shows a Rich renderable, repainting only the lines that changed since the last one.
 
@@ -52,9 +63,7 @@ class LineDiffWidget(Widget):
         if len(old) != len(lines):
             self.refresh(layout=True)
             return
-        for y, (a, b) in enumerate(zip(old, lines)):
-            if a._segments != b._segments:
-                self.refresh(Region(0, y, width, 1))
+        repaint_changed_lines(self, old, lines)
 
     def render_line(self, y: int) -> Strip:
         return self._lines[y] if y < len(self._lines) else Strip.blank(self.size.width, self.rich_style)
