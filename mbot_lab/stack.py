@@ -16,7 +16,7 @@ Example:
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -28,32 +28,24 @@ from mbot_lab.control.control_pose import CONTROL_POSE, ControlPoseNode
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
+from mbot_lab.slam.sensor_model import SensorParams
 from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
+
+if TYPE_CHECKING:
+    from mbot_lab.slam.action_model import ActionParams
 
 TELEOP_PERIOD_US = 100_000        # teleop commands are repeated at 10 Hz (the Pico's watchdog is 1 s)
 MAX_TELEOP_V, MAX_TELEOP_W = 0.5, 2.5
 
 
-def sim_sensor_params():
-    """The SLAM sensor model for the simulator: the likelihood field, read bilinearly.
+def sim_sensor_params() -> SensorParams:
+    """The simulator's SLAM sensor model: the likelihood field, read bilinearly.
 
-    The report's endpoint model (the components' default, which tracks the W18 staff SLAM best)
-    scores log Σ_j score_j, nearly flat in heading (its log-likelihood changes by ~1 over
-    ±0.1 rad): where the worlds' walls fall on cell boundaries it lost ≈ 0.04 rad in each fast
-    turn in place (≈ 1.6 rad/s) and the map baked the error in — 0.26 m position RMSE over a
-    300 s drive through large-dungeon, 0.30 m max over 11 m of corridor
-    (tests/slam/test_slam_corridor.py), a corrupted map in exploration. The likelihood field's
-    sum of per-beam logs is sharp and, read between cell centres, sub-cell: 0.035 m RMSE on the
-    same drive, 0.042 m max on the corridor, and 0.003 m / 0.019 m on exploration's map, whose
-    cells are offset from the wall lattice (`mbot_lab.sim.worlds.World.unknown_map`; there the
-    endpoint model does as well on the corridor, but the likelihood field does not depend on
-    where walls fall in their cells). On the W18 drive-square it is closer to the motion capture
-    (0.055 vs 0.060 m) but farther from the staff SLAM that the golden tests compare with, hence
-    a simulator default rather than the component's. It costs a few ms more per scan (the distance
-    transform after each map update, four reads per beam).
+    Its sum of per-beam logs stays sharp in heading where the drawn worlds' walls fall on cell
+    boundaries, where the components' default (the endpoint model, the closest to the W18 staff
+    SLAM that the golden replays compare with) loses heading in fast turns;
+    tests/slam/test_slam_corridor.py asserts the figures.
     """
-    from mbot_lab.slam.sensor_model import SensorParams
-
     return SensorParams(model="likelihood_field", interpolate=True)
 
 
@@ -78,7 +70,8 @@ class Stack:
     def __init__(self, bus: Bus, robot: RobotConfig, registry: Registry = REFERENCE, *,
                  mode: str = "slam", grid: OccupancyGrid | None = None, particles: int = 300,
                  seed: int = 0, start=(0.0, 0.0, 0.0), truth_channel: str = m.TRUE_POSE,
-                 odometry_channel: str = m.ODOMETRY, drive: bool = True, sensor=None, action=None):
+                 odometry_channel: str = m.ODOMETRY, drive: bool = True,
+                 sensor: SensorParams | None = None, action: ActionParams | None = None):
         self.bus, self.robot, self.registry = bus, robot, registry
         self.sensor_params, self.action_params = sensor, action
         self.particles, self.seed, self.start = particles, seed, tuple(start)

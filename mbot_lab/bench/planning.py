@@ -6,7 +6,8 @@
   1e-3 of the .scen value), the worst error, and the median / max time of `plan_cells`'s search
   (`mbot_lab.planning.jps.CellSearch`, its per-grid index prepared once per map).
 - ``peers``: the BotLab A* cases (robot radius 0.1 m applied as blocked cells) planned by
-  `plan_cells` and by tcod's Pathfinder on a CustomGraph, networkx.astar_path and a plain heapq A*,
+  `plan_cells` and by tcod's Pathfinder on a CustomGraph, networkx.astar_path and the plain heapq A*
+  of the reference (`mbot_lab.planning.astar.a_star`),
   all with the same semantics (8-connected, octile, no corner cutting). Every planner gets its
   per-grid preparation done once before timing (our precomputed index, tcod's graph, networkx's
   graph); those times are reported apart as ``setup_ms``, and ``cold_median_found_ms`` adds them to
@@ -19,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import heapq
 import math
 import statistics
 import time
@@ -30,12 +30,12 @@ import numpy as np
 from mbot_lab.commands._options import number, print_json
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import ASTAR, MOVINGAI
+from mbot_lab.planning.astar import a_star
+from mbot_lab.planning.grid_graph import MOVES, SQRT2, octile_distance
 
 NAME = "planning"
 HELP = "A* optimality (MovingAI) and speed against peers"
 
-SQRT2 = math.sqrt(2.0)
-MOVES = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -125,45 +125,6 @@ def botlab_cell_cases(folder: Path, robot_radius: float = 0.1):
     return out
 
 
-def heapq_astar(blocked: np.ndarray, start, goal):
-    """The plain textbook A*: heapq open list, dict g-values, octile h, no corner cutting."""
-    rows, cols = blocked.shape
-    if blocked[start] or blocked[goal]:
-        return None
-
-    def h(r, c):
-        dr, dc = abs(r - goal[0]), abs(c - goal[1])
-        return max(dr, dc) + (SQRT2 - 1) * min(dr, dc)
-
-    g = {start: 0.0}
-    parent = {start: None}
-    heap = [(h(*start), 0.0, start)]
-    closed = set()
-    while heap:
-        _, gc, node = heapq.heappop(heap)
-        if node == goal:
-            path = [node]
-            while parent[path[-1]] is not None:
-                path.append(parent[path[-1]])
-            return path[::-1]
-        if node in closed:
-            continue
-        closed.add(node)
-        r, c = node
-        for dr, dc in MOVES:
-            nr, nc = r + dr, c + dc
-            if not (0 <= nr < rows and 0 <= nc < cols) or blocked[nr, nc]:
-                continue
-            if dr and dc and (blocked[r, nc] or blocked[nr, c]):
-                continue
-            ng = gc + (SQRT2 if dr and dc else 1.0)
-            if ng < g.get((nr, nc), math.inf):
-                g[(nr, nc)] = ng
-                parent[(nr, nc)] = node
-                heapq.heappush(heap, (ng + h(nr, nc), ng, (nr, nc)))
-    return None
-
-
 class _Tcod:
     name = "tcod"
     CARDINAL, DIAGONAL = 2378, 3363  # 3363 / 2378 = √2 within 5e-8
@@ -224,12 +185,9 @@ class _Networkx:
         if self.blocked[start] or self.blocked[goal]:
             return None
 
-        def h(a, b):
-            dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
-            return max(dr, dc) + (SQRT2 - 1) * min(dr, dc)
-
         try:
-            return self._nx.astar_path(self.graph, start, goal, heuristic=h, weight="weight")
+            return self._nx.astar_path(self.graph, start, goal, heuristic=octile_distance,
+                                       weight="weight")
         except self._nx.NetworkXNoPath:
             return None
 
@@ -241,7 +199,7 @@ class _Heapq:
         self.blocked = blocked
 
     def __call__(self, start, goal):
-        return heapq_astar(self.blocked, start, goal)
+        return a_star(self.blocked, start, goal)
 
 
 class _Ours:

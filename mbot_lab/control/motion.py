@@ -38,16 +38,31 @@ __all__ = ["MotionParams", "MotionController"]
 
 @dataclass(frozen=True)
 class MotionParams:
-    max_speed: float = 0.25            # [m/s]
-    min_speed: float = 0.04            # [m/s] while translating
-    max_accel: float = 0.5             # [m/s²] ramp of the forward speed
-    max_turn_rate: float = 1.5         # [rad/s]
-    min_turn_rate: float = 0.25        # [rad/s]
-    k_v: float = 1.5                   # [1/s] forward speed per metre left
-    k_turn: float = 2.5                # [1/s] turn rate per radian of heading error (rotations)
-    k_heading: float = 1.5             # [1/s] heading correction while translating
-    position_tolerance: float = 0.005  # [m]
-    heading_tolerance: float = 0.015   # [rad]
+    """RTR controller settings.
+
+    Args:
+        max_speed: forward speed limit [m/s].
+        min_speed: slowest forward speed while translating [m/s].
+        max_accel: ramp of the forward speed [m/s²].
+        max_turn_rate: turn rate limit [rad/s].
+        min_turn_rate: slowest commanded turn [rad/s].
+        k_v: forward speed per metre left [1/s].
+        k_turn: turn rate per radian of heading error in the rotations [1/s].
+        k_heading: heading correction while translating [1/s].
+        position_tolerance: a waypoint is reached within this distance [m].
+        heading_tolerance: a rotation ends within this heading error [rad].
+    """
+
+    max_speed: float = 0.25
+    min_speed: float = 0.04
+    max_accel: float = 0.5
+    max_turn_rate: float = 1.5
+    min_turn_rate: float = 0.25
+    k_v: float = 1.5
+    k_turn: float = 2.5
+    k_heading: float = 1.5
+    position_tolerance: float = 0.005
+    heading_tolerance: float = 0.015
 
 
 class MotionController:

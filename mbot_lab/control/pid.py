@@ -27,16 +27,26 @@ __all__ = ["PIDGains", "PID"]
 
 @dataclass(frozen=True)
 class PIDGains:
-    """Gains and limits of one PID loop (units: output per unit of error)."""
+    """Gains and limits of one PID loop.
+
+    Args:
+        kp: output per unit of error.
+        ki: output per unit of error · s.
+        kd: output per unit of error / s.
+        tf: derivative filter time constant [s] (0: no filter).
+        out_min, out_max: output limits.
+        integral_limit: bound on the integral of the error [error · s].
+        integral_band: integrate only while |error| is at most this [error].
+    """
 
     kp: float = 0.0
     ki: float = 0.0
     kd: float = 0.0
-    tf: float = 0.0                   # [s] derivative filter time constant (0: no filter)
+    tf: float = 0.0
     out_min: float = -float("inf")
     out_max: float = float("inf")
-    integral_limit: float = float("inf")  # bound on the integral of the error
-    integral_band: float = float("inf")   # integrate only while |error| is at most this
+    integral_limit: float = float("inf")
+    integral_band: float = float("inf")
 
 
 class PID:

@@ -151,7 +151,6 @@ def a_star(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
     h (octile) never overestimates, so the goal's first pop ends the cheapest path.
     """
     rows, cols = blocked.shape
-    m = np.ones((rows, cols)) if cell_cost is None else cell_cost
     start, goal = (int(start[0]), int(start[1])), (int(goal[0]), int(goal[1]))
     for r, c in (start, goal):
         if not (0 <= r < rows and 0 <= c < cols) or blocked[r, c]:
@@ -177,7 +176,10 @@ def a_star(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int],
                 continue
             if dr and dc and (blocked[r, nc] or blocked[nr, c]):
                 continue              # no corner cutting
-            cost = g[node] + (SQRT2 if dr and dc else 1.0) * 0.5 * (m[r, c] + m[nr, nc])
+            step = SQRT2 if dr and dc else 1.0
+            if cell_cost is not None:
+                step *= 0.5 * (cell_cost[r, c] + cell_cost[nr, nc])   # the wall term
+            cost = g[node] + step
             if cost < g.get((nr, nc), math.inf):
                 g[(nr, nc)], parent[(nr, nc)] = cost, node
                 heapq.heappush(heap, (cost + octile_distance((nr, nc), goal), (nr, nc)))

@@ -32,7 +32,12 @@ __all__ = ["PruneParams", "prune_path", "segment_is_clear"]
 
 @dataclass(frozen=True)
 class PruneParams:
-    """Δs [m] and Δθ [rad] of the pruning rule."""
+    """The pruning rule's thresholds.
+
+    Args:
+        distance: Δs [m].
+        angle: Δθ [rad].
+    """
 
     distance: float = 0.2
     angle: float = 0.5

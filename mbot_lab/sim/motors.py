@@ -27,7 +27,15 @@ __all__ = ["MotorParams", "MotorPair", "Motor"]
 
 @dataclass(frozen=True)
 class MotorParams:
-    """One motor. k [m/s per unit duty], d_off [duty], v_min, v_max [m/s], tau [s]."""
+    """One motor (see the module docstring for v_ss(d)).
+
+    Args:
+        k_forward, k_backward: speed per unit duty driving forward and backward [m/s].
+        d_off: the duty below which the motor does not turn [duty].
+        v_min: the slowest steady speed [m/s].
+        v_max: the fastest steady speed [m/s].
+        tau: the speed's time constant [s].
+    """
 
     k_forward: float = 0.744
     k_backward: float = 0.744

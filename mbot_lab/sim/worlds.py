@@ -119,13 +119,10 @@ class World:
         10 m square around the origin, smaller than large-dungeon), its cells offset by half a cell
         from the world's lattice.
 
-        The worlds are drawn on a 0.1 m lattice, so a map aligned with the world puts every wall face
-        exactly on a cell boundary: each beam's endpoint then falls on either side at random, the
-        wall's two cells fight over hits and grazing misses, and the scan match is off by up to half
-        a cell, differently at every wall (position RMSE 0.035 m against 0.003 m over a 300 s drive
-        through large-dungeon, the likelihood field read bilinearly) — a bias that goes straight into
-        the return error. A real building is not aligned with the robot's map; the half-cell offset
-        removes this artefact of the drawn worlds rather than the SLAM's accuracy.
+        The worlds are drawn on a 0.1 m lattice: a map aligned with it puts every wall face on a
+        cell boundary, where beam endpoints fall on either side at random and bias the scan match
+        (tests/slam/test_slam_corridor.py measures both maps); a real building is not aligned with
+        the robot's map, so the offset removes an artefact of the drawn worlds, not SLAM error.
         """
         x0, y0, x1, y1 = self.bounds
         half = 0.5 * meters_per_cell

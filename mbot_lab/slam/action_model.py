@@ -30,18 +30,26 @@ __all__ = ["ActionParams", "motion_deltas", "robot_moved", "sample_action"]
 
 @dataclass(frozen=True)
 class ActionParams:
-    """k1: rotation noise per radian turned; k2: translation noise per metre driven;
-    min_*: noise floors once the robot moved; *_threshold: below these the robot did not move.
+    """Action model settings (eq. 11's noise).
 
-    The defaults were tuned on the W18 drive-square log (full SLAM, 1000 particles, six seeds):
-    generous rotation noise lets the filter absorb the heading errors of odometry in the turns."""
+    Generous rotation noise lets the filter absorb odometry's heading errors in the turns (tuned
+    on the W18 drive-square log, whose golden replay asserts the result).
+
+    Args:
+        k1: rotation noise per radian turned [rad/rad].
+        k2: translation noise per metre driven [m/m].
+        min_rotation_std: the rotation noise's floor once the robot moved [rad].
+        min_translation_std: the translation noise's floor once the robot moved [m].
+        translation_threshold: below this translation [m] ...
+        rotation_threshold: ... and this rotation [rad] the robot did not move.
+    """
 
     k1: float = 0.15
     k2: float = 0.05
-    min_rotation_std: float = 0.002     # [rad]
-    min_translation_std: float = 0.002  # [m]
-    translation_threshold: float = 1e-4  # [m]
-    rotation_threshold: float = 1e-4     # [rad]
+    min_rotation_std: float = 0.002
+    min_translation_std: float = 0.002
+    translation_threshold: float = 1e-4
+    rotation_threshold: float = 1e-4
 
 
 def motion_deltas(prev_odometry, odometry, translation_threshold: float = 1e-4) -> tuple[float, float, float]:

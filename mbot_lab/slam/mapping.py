@@ -35,7 +35,12 @@ LOG_ODDS_CLAMP = 127
 
 @dataclass(frozen=True)
 class MappingParams:
-    """hit: log-odds added at a hit endpoint; miss: log-odds removed along a ray (both ≥ 0)."""
+    """Log-odds mapping settings.
+
+    Args:
+        hit: log-odds added at a hit endpoint (≥ 0).
+        miss: log-odds removed along a ray (≥ 0).
+    """
 
     hit: int = 3
     miss: int = 1

@@ -24,12 +24,16 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mbot_lab.geometry import wrap_angle
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+if TYPE_CHECKING:  # the components come in as modules; these only name their parameter types
+    from mbot_lab.slam.action_model import ActionParams
+    from mbot_lab.slam.sensor_model import SensorParams
 
 __all__ = ["FilterParams", "ParticleFilter", "estimate_pose", "normalize_log_weights",
            "uniform_free_particles"]
@@ -41,15 +45,20 @@ class DegenerateWeightsWarning(UserWarning):
 
 @dataclass(frozen=True)
 class FilterParams:
-    """particles: N; top_fraction: share of particles in the estimate; init_std: (x m, y m, θ rad)
-    spread around a known start pose; action/sensor: the components' parameter dataclasses (None:
-    their defaults)."""
+    """Particle filter settings.
+
+    Args:
+        particles: N.
+        top_fraction: share of the particles, by weight, in the estimate (eqs. 15–17).
+        init_std: spread around a known start pose (x [m], y [m], θ [rad]).
+        action, sensor: the action and sensor models' parameters (None: their defaults).
+    """
 
     particles: int = 1000
     top_fraction: float = 0.1
     init_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    action: Any = None
-    sensor: Any = None
+    action: ActionParams | None = None
+    sensor: SensorParams | None = None
 
 
 def normalize_log_weights(log_weights: np.ndarray) -> tuple[np.ndarray, bool]:

@@ -34,12 +34,21 @@ MODELS = ("likelihood_field", "endpoint")
 
 @dataclass(frozen=True)
 class SensorParams:
-    """model: "endpoint" (the report's; on the W18 logs it tracks the staff SLAM best) or
-    "likelihood_field"; sigma, max_distance [m]; z_hit, z_rand mixture;
-    beta: tempering of the summed log-likelihood; endpoint_floor: the endpoint model's score off
-    an occupied cell; beam_stride: use every k-th beam; occupied_threshold: log-odds above which a
-    cell is an obstacle; interpolate: read the score bilinearly between cell centres instead of
-    at the endpoint's cell (sub-cell resolution, ~2× the cost)."""
+    """Sensor model settings.
+
+    Args:
+        model: "endpoint" (the report's; on the W18 logs it tracks the staff SLAM best) or
+            "likelihood_field".
+        sigma: σ of the likelihood field's Gaussian [m].
+        max_distance: the endpoint distance is capped here [m].
+        z_hit, z_rand: the likelihood field's mixture weights.
+        beta: β, tempering of the summed log-likelihood (neighbouring beams are not independent).
+        endpoint_floor: the endpoint model's score off an occupied cell.
+        beam_stride: use every k-th beam.
+        occupied_threshold: log-odds above which a cell is an obstacle.
+        interpolate: read the score bilinearly between cell centres instead of at the endpoint's
+            cell (sub-cell resolution, for a few more reads per beam).
+    """
 
     model: str = "endpoint"
     sigma: float = 0.05
