@@ -3,13 +3,15 @@
 Components (each with its stub in assignments/planning/):
 
 - `obstacle_distance`: distance [m] of every cell to the nearest obstacle (scipy EDT).
-- `astar`: the planner — `Planner(grid, params).plan(start, goal)` in metres with robot-radius
-  clearance and a wall cost, and `plan_cells(blocked, start, goal)` on cells (Jump Point Search).
+- `astar`: the planner — the textbook A* (`a_star`), `Planner(grid, params).plan(start, goal)` in
+  metres with robot-radius clearance and a wall cost, and `plan_cells(blocked, start, goal)` on cells.
 - `pruning`: waypoint pruning (Δs, Δθ) that never cuts through a blocked cell.
 - `frontiers`: frontier cells grouped into connected components.
-- `exploration`: the explore → return-home state machine and its bus node.
+- `exploration`: the explore → return-home state machine.
 
-Helpers: `movingai` (benchmark readers), `botlab_cases` (the course's A* test cases),
+Helpers: `jps` (Jump Point Search) and `grid_graph` (the grid as a sparse graph, scipy's Dijkstra),
+the planner's fast paths; `exploration_node` (the explorer on the bus); `movingai` (benchmark
+readers), `botlab_cases` (the course's A* test cases),
 `reveal_world` (an ideal-lidar stand-in for the simulator), `explore_sim` (exploration on the
 simulator with the full stack).
 """
