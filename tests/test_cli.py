@@ -46,7 +46,7 @@ def test_log_info_json_on_the_real_log(capsys):
     assert main(["log", "info", str(CONVEX_LOG), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["channels"]["LIDAR"] == {"type": "lidar_t", "count": 133, "rate_hz": pytest.approx(5.0, abs=0.1),
-                                         "bad_fingerprints": 0}
+                                         "damaged": 0}
     assert data["channels"]["TRUE_POSE"]["count"] == 2543
     assert data["duration_s"] == pytest.approx(26.6, abs=0.1)
 
@@ -66,7 +66,8 @@ def test_truncated_log_is_a_warning_not_a_failure(tmp_path):
     result = _run("log", "info", str(cut), "--json")
     assert result.returncode == 0
     data = json.loads(result.stdout)
-    assert data["damage"] and "truncated" in data["damage"]
+    assert not data["healthy"] and [s["tail"] for s in data["damage"]["stretches"]] == [True]
+    assert "are not a complete event" in data["warnings"][0]
 
 
 def test_an_unfilled_stub_is_one_sentence_naming_component_file_and_function():

@@ -9,7 +9,13 @@ default; SLAM_POSE scores against the log's own SLAM): raw RMSE, and RMSE after 
 alignment and the best constant time offset within ±1 s (`mbot_lab.metrics`). In `mapping` mode
 the estimate is the pose channel (SLAM_POSE) itself, so `--mode mapping --truth TRUE_POSE` scores
 the log's own SLAM. With --out DIR the run writes DIR/poses.csv, DIR/slam.log (SLAM_POSE,
-SLAM_MAP, SLAM_PARTICLES as LCM, for the course's tools) and DIR/map.map.
+SLAM_MAP, SLAM_PARTICLES as LCM, for the course's tools) and DIR/map.map, as it goes: a run that
+stops part-way (a student component that raises) keeps the poses and the map up to the scan where
+it stopped, and names that scan.
+
+A damaged log replays what survives, with a warning for each damaged stretch and each channel's
+payloads that do not decode (`mbot_lab.logs.damage`; "log_damage" in the JSON). A log without
+ODOMETRY falls back to MBOT_ENCODERS with a warning; "odometry_source" in the JSON names the input.
 
 The W18 course logs (Scanse Sweep: thetas that run from 2π down to 0) select the `botlab-w18`
 robot preset unless --preset or --robot-config says otherwise.
@@ -138,6 +144,10 @@ def run(args: argparse.Namespace) -> int:
         odometry_channel = args.odometry
     if odometry_channel is None and args.mode != "mapping":
         raise MbotLabError(f"{args.log} has neither ODOMETRY nor MBOT_ENCODERS for the action model")
+    notes = []  # said with the result: what the run did that was not asked for
+    odometry_source = None if args.mode == "mapping" else odometry_channel
+    if odometry_source not in (None, m.ODOMETRY) and args.odometry is None:
+        notes.append(odometry_fallback(args.log, odometry_source, m.MBOT_IMU in channels))
     pose_channel = args.pose_channel
     if args.mode == "mapping":
         if pose_channel not in channels:
@@ -157,36 +167,29 @@ def run(args: argparse.Namespace) -> int:
                         use_gyro=m.MBOT_IMU in channels)
     node = SlamNode(config, robot=robot, registry=registry, grid=grid)
     bus = Bus()
-    writer = None
-    if args.out:
-        from mbot_lab.logs import codec
-        from mbot_lab.logs.eventlog import LogWriter
-
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        writer = LogWriter(out / "slam.log")
-
-        def record(channel):
-            return lambda msg: writer.write(channel, msg.utime, codec.encode(channel, msg))
-
-        for channel in (m.SLAM_POSE, m.SLAM_MAP, m.SLAM_PARTICLES):
-            bus.subscribe(channel, record(channel))
+    outputs = _Outputs(Path(args.out), bus) if args.out else None
     node.attach(bus)
     source.attach(bus)
     started = time.perf_counter()
     try:
         source.run()
         node.flush()
+    except MbotLabError as exc:
+        scans = sum(1 for _, channel, _ in source.events if channel == m.LIDAR)
+        kept = f"; {outputs.kept(node.scans)}" if outputs is not None else ""
+        raise MbotLabError(f"stopped at scan {node.scans + 1} of {scans}: {exc}{kept}") from None
     finally:
-        if writer is not None:
-            writer.close()
+        if outputs is not None:
+            outputs.close(node.grid)  # whatever happened, keep what was computed
     wall = time.perf_counter() - started
     estimate = node.poses
     result: dict = {"log": str(args.log), "mode": args.mode, "preset": robot.name,
                     "particles": args.particles if args.mode != "mapping" else 0, "seed": args.seed,
                     "scans": node.scans, "wall_s": wall,
                     "realtime_factor": source.duration_s / wall if wall > 0 else float("inf"),
-                    "truth": args.truth}
+                    "truth": args.truth, "odometry_source": odometry_source,
+                    "log_damage": source.damage.as_dict() if source.damage else None,
+                    "warnings": notes}
     truth = _trajectory(source, args.truth)  # events keep the log's channel names
     unscored = _why_unscored(estimate, truth, args.truth)
     if unscored is None:
@@ -208,13 +211,8 @@ def run(args: argparse.Namespace) -> int:
         result["map"] = compare_maps(node.grid, OccupancyGrid.read(args.map_truth)).as_dict()
     if node.filter is not None and node.filter.resets:
         result["weight_resets"] = node.filter.resets
-    if args.out:
-        out = Path(args.out)
-        np.savetxt(out / "poses.csv", estimate, delimiter=",", header="utime,x,y,theta", comments="",
-                   fmt=["%d", "%.6f", "%.6f", "%.6f"])
-        node.grid.write(out / "map.map")
-        result["outputs"] = {"poses": str(out / "poses.csv"), "log": str(out / "slam.log"),
-                             "map": str(out / "map.map")}
+    if outputs is not None:
+        result["outputs"] = outputs.paths
     if args.json:
         print_json(result)
     else:
@@ -234,6 +232,51 @@ def _why_unscored(estimate: np.ndarray, truth: np.ndarray, channel: str) -> str 
         return (f"no {channel} poses overlap the estimate" if inside == 0 else
                 f"only {inside} estimated poses fall within the {channel} poses' time span (3 needed)")
     return None
+
+
+def odometry_fallback(log: str, channel: str, gyro: bool) -> str:
+    """The sentence for a log whose action model input is not ODOMETRY (`channel` instead)."""
+    how = {m.MBOT_ENCODERS: "integrates MBOT_ENCODERS" + (" with the MBOT_IMU gyro" if gyro else "")}
+    return f"{log} has no ODOMETRY messages: the action model {how.get(channel, 'uses ' + channel)} instead"
+
+
+class _Outputs:
+    """What --out DIR keeps, written as the run goes so a run that stops keeps what it computed:
+    SLAM_POSE, SLAM_MAP and SLAM_PARTICLES to slam.log (event by event), each SLAM_POSE as a row of
+    poses.csv (line by line), and the map to map.map when the run ends, however it ends."""
+
+    def __init__(self, out: Path, bus: Bus):
+        from mbot_lab.logs import codec
+        from mbot_lab.logs.eventlog import LogWriter
+
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            self.poses = (out / "poses.csv").open("w", buffering=1)  # line-buffered: row by row
+        except OSError as exc:
+            raise MbotLabError(f"--out {out}: cannot be written ({exc.strerror})") from None
+        self.paths = {"poses": str(out / "poses.csv"), "log": str(out / "slam.log"),
+                      "map": str(out / "map.map")}
+        self.poses.write("utime,x,y,theta\n")
+        self.log = LogWriter(out / "slam.log")
+
+        def record(channel):
+            return lambda msg: self.log.write(channel, msg.utime, codec.encode(channel, msg))
+
+        for channel in (m.SLAM_POSE, m.SLAM_MAP, m.SLAM_PARTICLES):
+            bus.subscribe(channel, record(channel))
+        bus.subscribe(m.SLAM_POSE, self._pose_row)
+
+    def _pose_row(self, pose) -> None:
+        self.poses.write(f"{int(pose.utime)},{pose.x:.6f},{pose.y:.6f},{pose.theta:.6f}\n")
+
+    def kept(self, scans: int) -> str:
+        return (f"{self.paths['poses']} keeps the {scans} poses computed, {self.paths['map']} "
+                f"the map so far")
+
+    def close(self, grid: OccupancyGrid) -> None:
+        self.poses.close()
+        self.log.close()
+        grid.write(self.paths["map"])
 
 
 def _interp(trajectory: np.ndarray, utimes: np.ndarray) -> np.ndarray:
@@ -273,3 +316,5 @@ def _print_text(result: dict) -> None:
               f"free agreement {s['free_agreement']:.3f}")
     for name, path in result.get("outputs", {}).items():
         print(f"  wrote {path}")
+    for warning in result["warnings"]:
+        print(f"  warning: {warning}")

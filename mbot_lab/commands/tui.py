@@ -64,20 +64,29 @@ def build_session(args: argparse.Namespace):
     odometry_channel = m.ODOMETRY
     truth = m.TRUE_POSE
     sensor = None  # the SLAM sensor model's defaults (tuned on the course's logs)
+    notices: list[str] = []  # said in the log pane when the UI starts
     if args.replay:
-        from mbot_lab.commands.replay import LOG_PREFIX, detect_preset
+        from mbot_lab.commands.replay import LOG_PREFIX, detect_preset, odometry_fallback
         from mbot_lab.config import load_robot_config
         from mbot_lab.sources.replay import ReplaySource
 
         # The log's own SLAM output stays visible to the stack under LOG_*, ours takes the names.
         source = ReplaySource(args.replay, remap={c: LOG_PREFIX + c for c in
-                                                  (m.SLAM_POSE, m.SLAM_MAP, m.SLAM_PARTICLES)})
+                                                  (m.SLAM_POSE, m.SLAM_MAP, m.SLAM_PARTICLES)},
+                              on_damage=notices.append)
         preset_name = args.preset or (None if args.robot_config else detect_preset(source))
         robot = load_robot_config(args.robot_config, preset_name=preset_name)
         channels = {event.channel for event in source.events}
         truth = LOG_PREFIX + m.SLAM_POSE if m.SLAM_POSE in channels else m.TRUE_POSE
+        if m.LIDAR not in channels:
+            notices.append(f"{args.replay} has no LIDAR messages: nothing is mapped or localised, "
+                           "only the log's own poses move")
         if m.ODOMETRY not in channels and m.MBOT_ENCODERS in channels:
             odometry_channel = m.MBOT_ENCODERS
+            notices.append(odometry_fallback(args.replay, odometry_channel, m.MBOT_IMU in channels))
+        elif m.ODOMETRY not in channels:
+            notices.append(f"{args.replay} has neither ODOMETRY nor MBOT_ENCODERS: SLAM has no "
+                           "odometry to follow")
         mode = args.mode or "slam"
         first = next((e.message for e in source.events if e.channel in (m.SLAM_POSE, m.TRUE_POSE)), None)
         if first is not None:
@@ -111,6 +120,8 @@ def build_session(args: argparse.Namespace):
                          students=tuple(sorted(registry.student)), truth_channel=truth)
     if printed is not None:
         runner.log(f"the student's prints go to {printed}")
+    for notice in notices:
+        runner.log(notice, "warning")
     return runner
 
 

@@ -7,11 +7,18 @@ with different fields) and checks it.
 
 Unit conventions on the wire that differ from the stack's SI units are converted here: the
 course's mbot_imu_t carries the gyro in deg/s (``gyro_units``).
+
+A payload that cannot be a message of its channel — cut short, a count or length beyond its end,
+bytes left over after the message, a foreign fingerprint, a NaN or infinite pose or beam angle —
+raises `DamagedPayload`, whatever the generated LCM code or numpy raised, so a reader catches one
+thing.
 """
 
 from __future__ import annotations
 
+import io
 import math
+import struct
 from typing import Any
 
 import numpy as np
@@ -48,8 +55,17 @@ _BY_FINGERPRINT = {t._get_packed_fingerprint(): t
                    for types in CHANNEL_TYPES.values() for t in types}
 
 
-class FingerprintMismatch(ValueError):
+class DamagedPayload(ValueError):
+    """A payload that does not decode to a message of its channel; the text says why."""
+
+
+class FingerprintMismatch(DamagedPayload):
     """A payload whose fingerprint is none of the types its channel may carry."""
+
+# What the generated LCM code raises on damaged bytes: struct.error (cut short, a negative or huge
+# count), ValueError (its own "Decode error", UnicodeDecodeError of a string), EOFError, IndexError;
+# numpy's reshape of a grid whose size disagrees with its cell count raises ValueError.
+_DECODE_ERRORS = (struct.error, ValueError, IndexError, EOFError, OverflowError, MemoryError)
 
 
 def lcm_type_for(channel: str, data: bytes) -> type | None:
@@ -74,15 +90,53 @@ def type_name(lcm_type: type) -> str:
 
 
 def decode_lcm(channel: str, data: bytes) -> Any | None:
-    """The generated LCM object for a payload, or None for an unknown channel."""
+    """The generated LCM object for a payload, or None for an unknown channel.
+
+    Raises:
+        DamagedPayload: the payload is not exactly one message of the channel's type.
+    """
     lcm_type = lcm_type_for(channel, data)
-    return None if lcm_type is None else lcm_type.decode(data)
+    if lcm_type is None:
+        return None
+    buffer = _ExactReader(data)
+    try:
+        raw = lcm_type.decode(buffer)
+    except _DECODE_ERRORS as exc:
+        raise DamagedPayload(f"{type_name(lcm_type)} payload of {len(data)} bytes is cut short or "
+                             f"has an impossible count: {exc}") from None
+    if buffer.tell() != len(data):  # the encoder writes exactly the message: a count was damaged
+        raise DamagedPayload(f"{type_name(lcm_type)} payload of {len(data)} bytes holds a message "
+                             f"of {buffer.tell()} bytes: a count is damaged")
+    return raw
+
+
+class _ExactReader(io.BytesIO):
+    """The payload for the generated decoders, which take a short read of a string as the string."""
+
+    def read(self, size: int | None = -1) -> bytes:
+        chunk = super().read(size)
+        if size is not None and 0 <= size != len(chunk):
+            raise EOFError(f"{size} bytes wanted at byte {self.tell() - len(chunk)}, "
+                           f"{len(chunk)} left")
+        return chunk
 
 
 def decode(channel: str, data: bytes, *, gyro_units: str = "deg/s") -> Any | None:
-    """The stack's message for a payload on `channel` (None for a channel of unknown type)."""
+    """The stack's message for a payload on `channel` (None for a channel of unknown type).
+
+    Raises:
+        DamagedPayload: the payload does not decode, or decodes to a message the stack cannot
+            use (a pose with a NaN or infinite coordinate, a grid whose cells do not fill it).
+    """
     raw = decode_lcm(channel, data)
-    return None if raw is None else from_lcm(raw, gyro_units=gyro_units)
+    if raw is None:
+        return None
+    try:
+        return from_lcm(raw, gyro_units=gyro_units)
+    except _DECODE_ERRORS as exc:
+        if isinstance(exc, DamagedPayload):
+            raise
+        raise DamagedPayload(f"{type_name(type(raw))} does not make a message: {exc}") from None
 
 
 def encode(channel: str, message: Any, *, gyro_units: str = "deg/s") -> bytes:
@@ -98,11 +152,14 @@ def encode(channel: str, message: Any, *, gyro_units: str = "deg/s") -> bytes:
 def from_lcm(raw: Any, *, gyro_units: str = "deg/s") -> Any:
     kind = type(raw)
     if kind is botlab.lidar_t:
-        return m.LidarScan(raw.utime, np.asarray(raw.ranges, dtype=float),
-                           np.asarray(raw.thetas, dtype=float), np.asarray(raw.times, dtype=np.int64),
+        # a NaN or infinite range is a beam without a return; a beam without a direction is damage
+        thetas = _finite(kind, "theta", np.asarray(raw.thetas, dtype=float))
+        return m.LidarScan(raw.utime, np.asarray(raw.ranges, dtype=float), thetas,
+                           np.asarray(raw.times, dtype=np.int64),
                            np.asarray(raw.intensities, dtype=float))
     if kind in (botlab.pose_xyt_t, botlab.odometry_t, mbot_lcm_msgs.pose2D_t):
-        return Pose2D(float(raw.x), float(raw.y), float(raw.theta), raw.utime)
+        x, y, theta = _finite(kind, "pose", np.array([raw.x, raw.y, raw.theta], dtype=float))
+        return Pose2D(float(x), float(y), float(theta), raw.utime)
     if kind is botlab.mbot_encoder_t:
         return m.Encoders(raw.utime, raw.leftticks, raw.rightticks, raw.left_delta, raw.right_delta)
     if kind is mbot_lcm_msgs.mbot_encoders_t:
@@ -135,11 +192,22 @@ def from_lcm(raw: Any, *, gyro_units: str = "deg/s") -> Any:
         parents = np.array([[p.parent_pose.x, p.parent_pose.y, p.parent_pose.theta]
                             for p in raw.particles]).reshape(-1, 3)
         weights = np.array([p.weight for p in raw.particles], dtype=float)
-        return m.Particles(raw.utime, poses, weights, parents)
+        return m.Particles(raw.utime, _finite(kind, "pose", poses), weights,
+                           _finite(kind, "parent pose", parents))
     if kind is botlab.robot_path_t:
         poses = np.array([[p.x, p.y, p.theta] for p in raw.path], dtype=float).reshape(-1, 3)
-        return m.RobotPath(raw.utime, poses)
+        return m.RobotPath(raw.utime, _finite(kind, "pose", poses))
     return raw  # types the stack has no message for (message_received_t) stay as LCM objects
+
+
+def _finite(kind: type, what: str, values: np.ndarray) -> np.ndarray:
+    """`values`, when every one is finite: a NaN or infinite pose or angle crashes the stack."""
+    bad = ~np.isfinite(values)
+    if bad.any():
+        shown = ", ".join(f"{v:g}" for v in values.reshape(-1)[:3]) if values.size <= 3 else \
+            f"{int(bad.sum())} of {values.size} values"
+        raise DamagedPayload(f"{type_name(kind)} with a non-finite {what} ({shown})")
+    return values
 
 
 # -- stack message -> LCM object ------------------------------------------------------------------

@@ -6,6 +6,11 @@ to 0.56 s away from the messages' utimes, and the stack associates messages by u
 without a utime, or with one more than a minute away from its event's timestamp (the W18 staff's
 SLAM_MAP and SLAM_PARTICLES), takes the event's timestamp.
 
+A damaged log replays what survives: damaged stretches of bytes and payloads that do not decode
+(cut short, impossible counts, NaN or infinite poses) are skipped and kept in ``damage``
+(`mbot_lab.logs.damage.LogDamage`), each stretch and each channel's bad payloads said once in a
+sentence to ``on_damage`` (default: a LogDamageWarning).
+
 For a driver that paces the replay (the TUI: pause, speed, seek) the source offers ``seek(utime)``,
 ``advance_to(utime)``, ``duration_s``, ``progress`` and ``next_utime``.
 
@@ -19,12 +24,13 @@ from __future__ import annotations
 import bisect
 import warnings
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from mbot_lab.bus import Bus
 from mbot_lab.errors import LogFormatError
 from mbot_lab.logs import codec
-from mbot_lab.logs.eventlog import read_events
+from mbot_lab.logs.damage import LogDamage
+from mbot_lab.logs.eventlog import LogDamageWarning, read_events
 
 __all__ = ["ReplaySource", "ReplayEvent", "load_events"]
 
@@ -45,19 +51,23 @@ class ReplayEvent(tuple):
 
 
 def load_events(path: str | Path, *, channels: Iterable[str] | None = None,
-                exclude: Iterable[str] = (), gyro_units: str = "deg/s") -> list[ReplayEvent]:
-    """Decode a log's events (known channels only), sorted by message utime (stable)."""
+                exclude: Iterable[str] = (), gyro_units: str = "deg/s",
+                damage: LogDamage | None = None) -> list[ReplayEvent]:
+    """Decode a log's events (known channels only), sorted by message utime (stable).
+
+    Damaged stretches and payloads are skipped and recorded in `damage` when one is given.
+    """
     wanted = None if channels is None else set(channels)
     skip = set(exclude)
+    damage = damage if damage is not None else LogDamage(path)
     events = []
-    bad: dict[str, int] = {}
-    for event in read_events(path):
+    for event in read_events(path, on_damage=damage.add_stretch):
         if (wanted is not None and event.channel not in wanted) or event.channel in skip:
             continue
         try:
             message = codec.decode(event.channel, event.data, gyro_units=gyro_units)
-        except (codec.FingerprintMismatch, ValueError, IndexError, EOFError):  # damaged payload
-            bad[event.channel] = bad.get(event.channel, 0) + 1
+        except codec.DamagedPayload as exc:
+            damage.add_payload(event, exc)
             continue
         if message is None:
             continue
@@ -67,8 +77,6 @@ def load_events(path: str | Path, *, channels: Iterable[str] | None = None,
             # garbage utimes): the logging machine's timestamp is the best time we have
             utime = event.timestamp
         events.append(ReplayEvent(int(utime), event.channel, message))
-    for channel, count in bad.items():
-        warnings.warn(f"{path}: {count} {channel} message(s) could not be decoded and were skipped")
     events.sort(key=lambda e: e[0])
     return events
 
@@ -84,14 +92,22 @@ class ReplaySource:
             that publishes SLAM_POSE can still read the log's own).
         gyro_units: the IMU gyro units on the wire ("deg/s" in the course logs).
         batch: publish every event sharing the next utime in one step (default) or one per step.
+        on_damage: called with each sentence of the damage account (see `LogDamage.sentences`);
+            default: a LogDamageWarning each.
     """
 
     def __init__(self, log_path: str | Path, *, channels: Iterable[str] | None = None,
                  exclude: Iterable[str] = (), remap: dict[str, str] | None = None,
-                 gyro_units: str = "deg/s", batch: bool = True):
+                 gyro_units: str = "deg/s", batch: bool = True,
+                 on_damage: Callable[[str], None] | None = None):
         self.path = Path(log_path)
         self.name = f"replay:{self.path.name}"
-        self.events = load_events(self.path, channels=channels, exclude=exclude, gyro_units=gyro_units)
+        self.damage = LogDamage(self.path)
+        self.events = load_events(self.path, channels=channels, exclude=exclude,
+                                  gyro_units=gyro_units, damage=self.damage)
+        report = on_damage or (lambda text: warnings.warn(text, LogDamageWarning, stacklevel=3))
+        for sentence in self.damage.sentences():
+            report(sentence)
         if not self.events:
             raise LogFormatError(f"{self.path}: no messages of a known type to replay")
         self.remap = dict(remap or {})

@@ -1,6 +1,7 @@
 """The LCM codec: fingerprints equal the course's, messages round-trip, units convert."""
 
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -136,3 +137,67 @@ def test_command_round_trips(utime, v, w):
         assert back == m.MotorCommand(utime, v, w)
     duty = codec.decode(m.MBOT_MOTOR_PWM_CMD, codec.encode(m.MBOT_MOTOR_PWM_CMD, m.WheelDuty(utime, v, w)))
     assert duty == m.WheelDuty(utime, v, w)
+
+
+# One payload of every channel the drive-square log carries, and the kinds of damage.
+SAMPLES = {}
+for _event in read_events(DRIVE_SQUARE_LOG):
+    if _event.channel in codec.CHANNEL_TYPES:
+        SAMPLES.setdefault(_event.channel, _event.data)
+
+
+@pytest.mark.parametrize("channel", sorted(SAMPLES))
+@given(st.data())
+def test_any_damaged_payload_raises_one_error_type(channel, data):
+    """Cut short, bytes flipped or appended: the codec returns a message or raises DamagedPayload,
+    never struct.error, IndexError, EOFError or numpy's errors."""
+    payload = bytearray(SAMPLES[channel])
+    damage = data.draw(st.sampled_from(("cut", "flip", "append")))
+    if damage == "cut":
+        payload = payload[:data.draw(st.integers(0, len(payload) - 1))]
+    elif damage == "flip":
+        at = data.draw(st.integers(0, len(payload) - 1))
+        for i, mask in enumerate(data.draw(st.binary(min_size=1, max_size=16))):
+            if at + i < len(payload):
+                payload[at + i] ^= mask
+    else:
+        payload += data.draw(st.binary(min_size=1, max_size=16))
+    try:
+        codec.decode(channel, bytes(payload))
+    except codec.DamagedPayload as exc:
+        assert str(exc)
+    if damage in ("cut", "append"):
+        with pytest.raises(codec.DamagedPayload):
+            codec.decode(channel, bytes(payload))
+
+
+def test_an_impossible_lidar_count_is_a_damaged_payload():
+    payload = bytearray(SAMPLES[m.LIDAR])
+    struct.pack_into(">i", payload, 16, 1_000_000)  # num_ranges, after fingerprint and utime
+    with pytest.raises(codec.DamagedPayload, match=f"lidar_t payload of {len(payload)} bytes is cut "
+                                                   "short or has an impossible count: 4000000 bytes "
+                                                   "wanted at byte 20"):
+        codec.decode(m.LIDAR, bytes(payload))
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("channel", m.POSE_CHANNELS)
+def test_a_non_finite_pose_is_a_damaged_payload(channel, value):
+    data = codec.encode(channel, Pose2D(1.0, value, 0.5, 7))
+    with pytest.raises(codec.DamagedPayload, match=r"with a non-finite pose \(1, (nan|inf|-inf), 0.5\)"):
+        codec.decode(channel, data)
+
+
+def test_a_beam_without_a_direction_is_a_damaged_payload_and_a_range_without_a_return_is_not():
+    scan = codec.decode(m.LIDAR, SAMPLES[m.LIDAR])
+    ranges = scan.ranges.copy()
+    ranges[3] = math.inf
+    kept = codec.decode(m.LIDAR, codec.encode(m.LIDAR, m.LidarScan(scan.utime, ranges, scan.thetas,
+                                                                    scan.times, scan.intensities)))
+    assert math.isinf(kept.ranges[3])
+    thetas = scan.thetas.copy()
+    thetas[3] = math.nan
+    broken = codec.encode(m.LIDAR, m.LidarScan(scan.utime, scan.ranges, thetas, scan.times,
+                                               scan.intensities))
+    with pytest.raises(codec.DamagedPayload, match=rf"non-finite theta \(1 of {len(thetas)} values\)"):
+        codec.decode(m.LIDAR, broken)

@@ -31,7 +31,7 @@ def test_drive_route_records_a_log_with_every_channel(tmp_path):
     summary = summarize(log)
     channels = summary.channels
     for name in ("LIDAR", "MBOT_ENCODERS", "MBOT_IMU", "ODOMETRY", "TRUE_POSE", "MBOT_MOTOR_COMMAND"):
-        assert channels[name].count > 0 and channels[name].bad_fingerprints == 0
+        assert channels[name].count > 0 and channels[name].damaged == 0
     assert channels["TRUE_POSE"].rate_hz == pytest.approx(100, rel=0.02)
 
 

@@ -218,4 +218,4 @@ def test_m_cycles_the_slam_modes_and_r_records_a_log(tmp_path):
     assert len(logs) == 1
     channels = summarize(logs[0]).channels
     for name in ("LIDAR", "MBOT_ENCODERS", "ODOMETRY", "TRUE_POSE", "SLAM_POSE", "MBOT_MOTOR_COMMAND"):
-        assert channels[name].count > 0 and channels[name].bad_fingerprints == 0, name
+        assert channels[name].count > 0 and channels[name].damaged == 0, name
