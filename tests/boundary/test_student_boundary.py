@@ -73,8 +73,10 @@ def test_a_failing_student_function_is_one_sentence_with_its_file(tmp_path, case
     assert "Traceback" not in result.stderr
     lines = [line for line in result.stderr.splitlines() if line.startswith("mbot-lab:")]
     assert len(lines) == 1
-    assert lines[0].startswith("mbot-lab: student component slam.action_model: ")
     import re
+    # replay names the scan where the run stopped, then the boundary's sentence
+    assert re.match(r"mbot-lab: stopped at scan \d+ of 125: student component slam.action_model: ",
+                    lines[0]), lines[0]
     assert re.search(sentence, lines[0]), lines[0]
     assert result.stdout == ""
 
