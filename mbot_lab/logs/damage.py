@@ -56,6 +56,10 @@ class LogDamage:
     def __bool__(self) -> bool:
         return bool(self.stretches or self.payloads)
 
+    @property
+    def bytes_skipped(self) -> int:
+        return sum(stretch.length for stretch in self.stretches)
+
     def by_channel(self) -> dict[str, list[BadPayload]]:
         channels: dict[str, list[BadPayload]] = {}
         for payload in self.payloads:
@@ -75,6 +79,6 @@ class LogDamage:
 
     def as_dict(self) -> dict:
         return {"stretches": [s.as_dict() for s in self.stretches],
-                "bytes_skipped": sum(s.length for s in self.stretches),
+                "bytes_skipped": self.bytes_skipped,
                 "payloads": {channel: {"count": len(bad), "events": [p.as_dict() for p in bad]}
                              for channel, bad in sorted(self.by_channel().items())}}

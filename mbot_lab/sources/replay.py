@@ -109,7 +109,9 @@ class ReplaySource:
         for sentence in self.damage.sentences():
             report(sentence)
         if not self.events:
-            raise LogFormatError(f"{self.path}: no messages of a known type to replay")
+            why = (f" ({self.damage.bytes_skipped} damaged bytes skipped, "
+                   f"{len(self.damage.payloads)} payloads that do not decode)") if self.damage else ""
+            raise LogFormatError(f"{self.path}: no messages of a known type to replay{why}")
         self.remap = dict(remap or {})
         self.batch = batch
         self._utimes = [e[0] for e in self.events]

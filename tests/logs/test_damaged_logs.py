@@ -13,7 +13,7 @@ import pytest
 
 from mbot_lab import messages as m
 from mbot_lab.cli import main
-from mbot_lab.logs.eventlog import HEADER, LogWriter, read_events
+from mbot_lab.logs.eventlog import HEADER, SYNC_BYTES, LogWriter, read_events
 from mbot_lab.paths import DRIVE_SQUARE_LOG
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
@@ -242,3 +242,16 @@ def test_a_run_that_stops_part_way_keeps_what_it_computed(tmp_path, capsys):
     assert 100 < walls < (OccupancyGrid.read(full_dir / "map.map").cells > 0).sum()  # 40 scans' worth
     poses = [e for e in read_events(out_dir / "slam.log") if e.channel == m.SLAM_POSE]
     assert len(poses) == 40
+
+
+def test_a_log_with_nothing_left_after_the_damage_is_one_sentence(tmp_path, capsys):
+    path = tmp_path / "garbage.log"
+    path.write_bytes(SYNC_BYTES + b"garbage" * 6)
+    channel_length = struct.unpack_from(">I", path.read_bytes(), 20)[0]  # after number and time
+    status, out, err = run(capsys, "replay", path)
+    assert status == 2 and out == ""
+    assert err.splitlines() == [
+        f"mbot-lab: warning: {path}: the last 46 bytes, from byte 0, are not a complete event "
+        f"(channel length {channel_length}) and were skipped",
+        f"mbot-lab: {path}: no messages of a known type to replay (46 damaged bytes skipped, "
+        "0 payloads that do not decode)"]
