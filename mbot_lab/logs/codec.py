@@ -62,6 +62,7 @@ class DamagedPayload(ValueError):
 class FingerprintMismatch(DamagedPayload):
     """A payload whose fingerprint is none of the types its channel may carry."""
 
+
 # What the generated LCM code raises on damaged bytes: struct.error (cut short, a negative or huge
 # count), ValueError (its own "Decode error", UnicodeDecodeError of a string), EOFError, IndexError;
 # numpy's reshape of a grid whose size disagrees with its cell count raises ValueError.
@@ -133,9 +134,9 @@ def decode(channel: str, data: bytes, *, gyro_units: str = "deg/s") -> Any | Non
         return None
     try:
         return from_lcm(raw, gyro_units=gyro_units)
+    except DamagedPayload:
+        raise
     except _DECODE_ERRORS as exc:
-        if isinstance(exc, DamagedPayload):
-            raise
         raise DamagedPayload(f"{type_name(type(raw))} does not make a message: {exc}") from None
 
 

@@ -50,16 +50,12 @@ class ReplayEvent(tuple):
     message = property(lambda self: self[2])
 
 
-def load_events(path: str | Path, *, channels: Iterable[str] | None = None,
-                exclude: Iterable[str] = (), gyro_units: str = "deg/s",
-                damage: LogDamage | None = None) -> list[ReplayEvent]:
-    """Decode a log's events (known channels only), sorted by message utime (stable).
-
-    Damaged stretches and payloads are skipped and recorded in `damage` when one is given.
-    """
+def load_events(path: str | Path, damage: LogDamage, *, channels: Iterable[str] | None = None,
+                exclude: Iterable[str] = (), gyro_units: str = "deg/s") -> list[ReplayEvent]:
+    """Decode a log's events (known channels only), sorted by message utime (stable); damaged
+    stretches and payloads are skipped and recorded in `damage`."""
     wanted = None if channels is None else set(channels)
     skip = set(exclude)
-    damage = damage if damage is not None else LogDamage(path)
     events = []
     for event in read_events(path, on_damage=damage.add_stretch):
         if (wanted is not None and event.channel not in wanted) or event.channel in skip:
@@ -103,8 +99,8 @@ class ReplaySource:
         self.path = Path(log_path)
         self.name = f"replay:{self.path.name}"
         self.damage = LogDamage(self.path)
-        self.events = load_events(self.path, channels=channels, exclude=exclude,
-                                  gyro_units=gyro_units, damage=self.damage)
+        self.events = load_events(self.path, self.damage, channels=channels, exclude=exclude,
+                                  gyro_units=gyro_units)
         report = on_damage or (lambda text: warnings.warn(text, LogDamageWarning, stacklevel=3))
         for sentence in self.damage.sentences():
             report(sentence)
