@@ -50,20 +50,25 @@ class ReplayEvent(tuple):
     message = property(lambda self: self[2])
 
 
-def load_events(path: str | Path, damage: LogDamage, *, channels: Iterable[str] | None = None,
-                exclude: Iterable[str] = (), gyro_units: str = "deg/s") -> list[ReplayEvent]:
-    """Decode a log's events (known channels only), sorted by message utime (stable); damaged
-    stretches and payloads are skipped and recorded in `damage`."""
+def load_events(path: str | Path, *, channels: Iterable[str] | None = None,
+                exclude: Iterable[str] = (), gyro_units: str = "deg/s",
+                damage: LogDamage | None = None) -> list[ReplayEvent]:
+    """Decode a log's events (known channels only), sorted by message utime (stable).
+
+    Damaged stretches and payloads are skipped and recorded in `damage`; without one, each
+    sentence of the damage is a LogDamageWarning.
+    """
     wanted = None if channels is None else set(channels)
     skip = set(exclude)
+    account = damage if damage is not None else LogDamage(path)
     events = []
-    for event in read_events(path, on_damage=damage.add_stretch):
+    for event in read_events(path, on_damage=account.add_stretch):
         if (wanted is not None and event.channel not in wanted) or event.channel in skip:
             continue
         try:
             message = codec.decode(event.channel, event.data, gyro_units=gyro_units)
         except codec.DamagedPayload as exc:
-            damage.add_payload(event, exc)
+            account.add_payload(event, exc)
             continue
         if message is None:
             continue
@@ -74,6 +79,9 @@ def load_events(path: str | Path, damage: LogDamage, *, channels: Iterable[str] 
             utime = event.timestamp
         events.append(ReplayEvent(int(utime), event.channel, message))
     events.sort(key=lambda e: e[0])
+    if damage is None:
+        for sentence in account.sentences():
+            warnings.warn(sentence, LogDamageWarning, stacklevel=2)
     return events
 
 
@@ -99,8 +107,8 @@ class ReplaySource:
         self.path = Path(log_path)
         self.name = f"replay:{self.path.name}"
         self.damage = LogDamage(self.path)
-        self.events = load_events(self.path, self.damage, channels=channels, exclude=exclude,
-                                  gyro_units=gyro_units)
+        self.events = load_events(self.path, channels=channels, exclude=exclude,
+                                  gyro_units=gyro_units, damage=self.damage)
         report = on_damage or (lambda text: warnings.warn(text, LogDamageWarning, stacklevel=3))
         for sentence in self.damage.sentences():
             report(sentence)
