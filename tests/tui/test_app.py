@@ -218,7 +218,7 @@ def test_m_cycles_the_slam_modes_and_r_records_a_log(tmp_path):
     assert len(logs) == 1
     channels = summarize(logs[0]).channels
     for name in ("LIDAR", "MBOT_ENCODERS", "ODOMETRY", "TRUE_POSE", "SLAM_POSE", "MBOT_MOTOR_COMMAND"):
-        assert channels[name].count > 0 and channels[name].bad_fingerprints == 0, name
+        assert channels[name].count > 0 and channels[name].damaged == 0, name
 
 
 def test_a_message_the_recording_cannot_encode_is_counted_and_shown(tmp_path):
