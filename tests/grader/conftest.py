@@ -1,0 +1,47 @@
+"""Results shaped like `grader.core.grade_submission`'s, for the reporters and the batch."""
+
+from __future__ import annotations
+
+import pytest
+
+
+def _check(name, score, max_score, *, passed, value=None, threshold=None, reference=None,
+           feedback="", visibility="visible", check_id=None):
+    return {"name": name, "id": check_id or name.split()[0], "score": score,
+            "max_score": max_score, "passed": passed, "value": value, "threshold": threshold,
+            "reference": reference, "feedback": feedback, "visibility": visibility, "tags": []}
+
+
+def fake_result(submission="alice", *, broken=False):
+    """Two stages: a passing action model, a failing A* with a hidden check and partial credit."""
+    action = [_check("sample_action mean and covariance", 3.0, 3.0, passed=True, value=0.0123456,
+                     threshold=0.05, reference=0.0119),
+              _check("noise drawn per particle", 2.0, 2.0, passed=True, value=True)]
+    astar = [_check("BotLab A* cases", 1.5, 3.0, passed=False, value=17, threshold=27,
+                    reference=27, feedback="plan_path on maze case 4 returned a path that cuts a "
+                    "corner at (12, 7); the stub says: never step diagonally past an obstacle.",
+                    check_id="astar_cases"),
+              _check("path cost optimal", 0.0, 2.0, passed=False, value=12.5 if not broken else None,
+                     threshold=1e-6, reference=float("nan") if broken else 11.9,
+                     feedback="cost 12.5 > optimum 11.9", visibility="hidden",
+                     check_id="path_cost")]
+    return {"submission": submission, "score": 6.5, "max_score": 10.0,
+            "isolation": "student code: own process and session, scrubbed environment",
+            "wall_s": 12.345,
+            "stages": {"slam.action_model": {"title": "Action model (II.B.2.a)", "score": 5.0,
+                                             "max_score": 5.0, "wall_s": 2.5, "checks": action},
+                       "planning.astar": {"title": "A* (II.C.1)", "score": 1.5, "max_score": 5.0,
+                                          "wall_s": 9.8, "checks": astar}},
+            "leaderboard": {"pf_update_ratio": 1.25, "planning_time_ratio": None,
+                            "slam_rmse_m": 0.135},
+            "error": None}
+
+
+@pytest.fixture
+def result():
+    return fake_result()
+
+
+@pytest.fixture
+def make_result():
+    return fake_result
