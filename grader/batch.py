@@ -98,13 +98,13 @@ def grade_batch(submissions: Sequence[Submission], out_dir: str | Path, *, jobs:
     def one(sub: Submission) -> None:
         start = time.perf_counter()
         if sub.error is not None:
-            result = error_result(sub.name, sub.error)
+            result = error_result(sub.origin, sub.error)
         else:
             try:
                 result = dict(grade_one(sub))
             except Exception as exc:  # noqa: BLE001 - one submission never stops the batch
-                result = error_result(str(sub.directory), _sentence(exc),
-                                      time.perf_counter() - start)
+                result = error_result(sub.origin, _sentence(exc), time.perf_counter() - start)
+        result["submission"] = sub.origin        # the archive, not where it was extracted
         write_atomically(out_dir / f"{sub.name}.json", report.dumps(result) + "\n")
         done = f"{result['score']:g}/{result['max_score']:g}" if not result.get("error") \
             else f"not graded: {result['error']}"
@@ -149,7 +149,7 @@ def subprocess_grader(options: Sequence[str], *, timeout_s: float | None = None,
             done = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s,
                                   stdin=subprocess.DEVNULL)
         except subprocess.TimeoutExpired:
-            return error_result(str(sub.directory), f"grading took longer than {timeout_s:g} s")
+            return error_result(sub.origin, f"grading took longer than {timeout_s:g} s")
         try:
             data = json.loads(done.stdout)
         except ValueError:
@@ -157,7 +157,7 @@ def subprocess_grader(options: Sequence[str], *, timeout_s: float | None = None,
         if isinstance(data, dict) and all(k in data for k in REQUIRED):
             return data
         last = (done.stderr.strip().splitlines() or [""])[-1].removeprefix("mbot-lab: ")
-        return error_result(str(sub.directory), f"the grader's process ended with status "
+        return error_result(sub.origin, f"the grader's process ended with status "
                                                 f"{done.returncode}" + (f": {last}" if last else ""))
 
     return grade_one

@@ -27,15 +27,15 @@ import stat
 import tarfile
 import tempfile
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
 from typing import Iterable
 
-from mbot_lab.components import component_names
+from mbot_lab.components import component_names, reference_module
 from mbot_lab.errors import MbotLabError
 
 __all__ = ["Submission", "SubmissionError", "locate", "extract_archive", "read_gradescope_metadata",
-           "MAX_FILES", "MAX_BYTES"]
+           "reference_submission", "MAX_FILES", "MAX_BYTES"]
 
 MAX_FILES = 2000                 # a submission is ~20 Python files; a class's export is a batch
 MAX_BYTES = 200 * 2**20          # extracted bytes of one archive
@@ -57,11 +57,18 @@ class Submission:
         name: file-safe and unique within the batch (``Jane_Doe``, ``alice``).
         directory: shaped like `assignments/` (or containing it); None when `error` is set.
         error: why it cannot be graded (an unreadable archive), one sentence.
+        source: the path it came from (the archive, the export's folder; None: `directory`).
     """
 
     name: str
     directory: Path | None
     error: str | None = None
+    source: Path | None = field(default=None, compare=False)
+
+    @property
+    def origin(self) -> str:
+        """Where the submission came from, for the result: its source, else its directory."""
+        return str(self.source or self.directory)
 
 
 def locate(paths: Iterable[str | Path], *, scratch: str | Path | None = None) -> list[Submission]:
@@ -84,17 +91,29 @@ def locate(paths: Iterable[str | Path], *, scratch: str | Path | None = None) ->
         if not path.exists():
             raise SubmissionError(f"{path}: no such file or directory")
         found += _expand(path, _name_of(path), scratch, batch=True, depth=0,
-                         strict=len(paths) == 1)
+                         strict=len(paths) == 1, source=path)
     return _unique(found)
+
+
+def reference_submission(directory: str | Path) -> Path:
+    """A submission made of the reference: every component's module `mbot_lab/<component>.py`
+    copied to `directory/<component>.py` (what scores full marks)."""
+    directory = Path(directory)
+    for name in component_names():
+        target = (directory / Path(*name.split("."))).with_suffix(".py")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(reference_module(name).__file__, target)
+    return directory
 
 
 # -- what a path holds ---------------------------------------------------------------------------
 
 
 def _expand(path: Path, name: str, scratch: Path, *, batch: bool, depth: int,
-            strict: bool = False, extracted: bool = False) -> list[Submission]:
-    """The submissions at `path`; `batch`: it may hold several; `strict`: a bad archive raises;
-    `extracted`: `path` is where an archive was extracted (a single folder in it is a wrapper)."""
+            source: Path, strict: bool = False, extracted: bool = False) -> list[Submission]:
+    """The submissions at `path`; `batch`: it may hold several; `source`: what the user named
+    (the archive, the folder); `strict`: a bad archive raises; `extracted`: `path` is where an
+    archive was extracted (a single folder in it is a wrapper)."""
     if path.is_file():
         if not _is_archive(path):
             raise SubmissionError(f"{path}: not a directory or a .zip / .tar.gz archive")
@@ -103,25 +122,27 @@ def _expand(path: Path, name: str, scratch: Path, *, batch: bool, depth: int,
         except SubmissionError as exc:
             if strict:
                 raise
-            return [Submission(name, None, str(exc))]
-        return _expand(directory, name, scratch, batch=batch, depth=depth + 1, extracted=True)
+            return [Submission(name, None, str(exc), source)]
+        return _expand(directory, name, scratch, batch=batch, depth=depth + 1, source=source,
+                       extracted=True)
     if batch and (path / METADATA).is_file():
         return _gradescope_export(path, scratch)
     if _is_shaped(path):
-        return [Submission(name, path)]
+        return [Submission(name, path, source=source)]
     if _flat_files(path):
-        return [Submission(name, _lay_out(path, _fresh(scratch, name)))]
+        return [Submission(name, _lay_out(path, _fresh(scratch, name)), source=source)]
     members = _members(path)
     if len(members) == 1 and members[0].is_dir() and depth < _WRAPPER_DEPTH \
             and (extracted or not (batch and _holds_submission(members[0]))):
-        return _expand(members[0], name, scratch, batch=batch, depth=depth + 1)
+        return _expand(members[0], name, scratch, batch=batch, depth=depth + 1, source=source)
     if batch and members:
         found = []
         for member in members:
-            found += _expand(member, _name_of(member), scratch, batch=False, depth=1)
+            found += _expand(member, _name_of(member), scratch, batch=False, depth=1,
+                             source=member)
         return found
     if not batch:
-        return [Submission(name, path)]          # graded as it is: its files are missing
+        return [Submission(name, path, source=source)]   # graded as it is: its files are missing
     raise SubmissionError(f"{path}: no submission here (expected files such as "
                           f"slam/action_model.py, a folder assignments/, or archives of them)")
 
@@ -182,8 +203,7 @@ def _unique(found: list[Submission]) -> list[Submission]:
     for submission in found:
         count = seen[submission.name] = seen.get(submission.name, 0) + 1
         if count > 1:
-            submission = Submission(f"{submission.name}-{count}", submission.directory,
-                                    submission.error)
+            submission = replace(submission, name=f"{submission.name}-{count}")
         out.append(submission)
     return out
 
@@ -302,7 +322,7 @@ def _gradescope_export(folder: Path, scratch: Path) -> list[Submission]:
         if not member.is_dir():
             continue
         name = _safe("+".join(submitters)) if submitters else _safe(key)
-        found += _expand(member, name, scratch, batch=False, depth=1)
+        found += _expand(member, name, scratch, batch=False, depth=1, source=member)
     if not found:
         raise SubmissionError(f"{folder}: {METADATA} lists no submission folder that exists here")
     return found

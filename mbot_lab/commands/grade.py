@@ -114,12 +114,13 @@ def in_process_grader(rubric, stages, cases, *, hidden: bool = True):
 
     def grade_one(submission) -> dict:
         if submission.error is not None:
-            return error_result(submission.name, submission.error)
+            return error_result(submission.origin, submission.error)
         try:
-            return grade_submission(submission.directory, rubric=rubric, stages=stages, cases=cases,
-                                    hidden=hidden, progress=progress)
+            result = grade_submission(submission.directory, rubric=rubric, stages=stages,
+                                      cases=cases, hidden=hidden, progress=progress)
         except Exception as exc:  # noqa: BLE001 - a result is always written
-            return error_result(str(submission.directory), _sentence(exc))
+            return error_result(submission.origin, _sentence(exc))
+        return {**result, "submission": submission.origin}
 
     return grade_one
 

@@ -45,3 +45,63 @@ def result():
 @pytest.fixture
 def make_result():
     return fake_result
+
+
+class FakeRubric:
+    """The part of `grader.rubric.Rubric` the commands use."""
+
+    def __init__(self, path, stages):
+        self.path, self.stages = path, list(stages)
+
+
+@pytest.fixture
+def fake_core(monkeypatch, tmp_path):
+    """`grader.core` and `grader.rubric` replaced by fakes with the same signatures: a stage passes
+    when the student's file of the component it is named after exists and is not a stub. Returns
+    the list of the calls' keyword arguments."""
+    import sys
+    import types
+    from pathlib import Path
+
+    from mbot_lab.components import stub_path
+    from mbot_lab.errors import MbotLabError
+
+    calls = []
+    rubric_file = tmp_path / "fake-rubric.toml"
+    rubric_file.write_text("# fake\n")
+    stages = ["slam.action_model", "planning.astar", "control.pid"]
+
+    def load_rubric(path=None):
+        if path is not None and not Path(path).is_file():
+            raise MbotLabError(f"{path}: no such rubric")
+        return FakeRubric(Path(path) if path else rubric_file, stages)
+
+    def grade_submission(submission, *, rubric, stages=None, cases=None, hidden=True,
+                         progress=None):
+        calls.append({"submission": Path(submission), "stages": stages, "cases": cases,
+                      "hidden": hidden})
+        out = {}
+        for name in stages or rubric.stages:
+            path = stub_path(name, Path(submission))
+            done = path.exists() and "NotImplementedError" not in path.read_text()
+            checks = [{"name": f"{name} works", "id": "works", "score": 2.0 if done else 0.0,
+                       "max_score": 2.0, "passed": done, "value": 1.0 if done else None,
+                       "threshold": 0.5, "reference": 1.0,
+                       "feedback": "" if done else f"not implemented: {path.name}",
+                       "visibility": "visible", "tags": [name]}]
+            if hidden:
+                checks.append({**checks[0], "name": f"{name} hidden", "id": "hidden",
+                               "visibility": "hidden"})
+            out[name] = {"title": name.title(), "score": sum(c["score"] for c in checks),
+                         "max_score": sum(c["max_score"] for c in checks), "wall_s": 0.01,
+                         "checks": checks}
+        return {"submission": str(submission), "score": sum(s["score"] for s in out.values()),
+                "max_score": sum(s["max_score"] for s in out.values()),
+                "isolation": "student code: fake", "wall_s": 0.05, "stages": out,
+                "leaderboard": {"pf_update_ratio": None, "planning_time_ratio": 1.1,
+                                "slam_rmse_m": None}, "error": None}
+
+    monkeypatch.setitem(sys.modules, "grader.core",
+                        types.SimpleNamespace(grade_submission=grade_submission))
+    monkeypatch.setitem(sys.modules, "grader.rubric", types.SimpleNamespace(load_rubric=load_rubric))
+    return calls
