@@ -84,7 +84,7 @@ def verdict(check: Mapping[str, Any]) -> str:
     return "partial" if (check.get("score") or 0) > 0 else "FAIL"
 
 
-_COLUMNS = (("value", 10), ("threshold", 10), ("reference", 10), ("points", 11), ("verdict", 7))
+_COLUMNS = (("value", 18), ("threshold", 9), ("reference", 9), ("points", 9), ("verdict", 7))
 
 
 def table(result: Mapping[str, Any], *, feedback: bool = True, width: int = WIDTH) -> str:
@@ -104,9 +104,9 @@ def table(result: Mapping[str, Any], *, feedback: bool = True, width: int = WIDT
                   header, "─" * width]
         notes = []
         for check in stage.get("checks", []):
-            cells = (format_value(check.get("value")), format_value(check.get("threshold")),
-                     format_value(check.get("reference")),
-                     format_value(_points(check["score"], check["max_score"]), 11), verdict(check))
+            cells = [format_value(v, w) for v, (_, w) in zip(
+                (check.get("value"), check.get("threshold"), check.get("reference"),
+                 _points(check["score"], check["max_score"])), _COLUMNS)] + [verdict(check)]
             lines.append(_clip(check["name"], name_width).ljust(name_width)
                          + "".join(f" {c:>{w}}" for c, (_, w) in zip(cells, _COLUMNS)))
             if feedback and not check.get("passed") and check.get("feedback"):
