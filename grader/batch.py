@@ -26,9 +26,10 @@ from typing import Callable, Mapping, Sequence
 
 from grader import report
 from grader.submission import Submission
+from mbot_lab.errors import MbotLabError
 
-__all__ = ["grade_batch", "error_result", "is_complete", "write_atomically", "subprocess_grader",
-           "write_tables"]
+__all__ = ["grade_batch", "error_result", "failure_sentence", "is_complete", "read_result",
+           "write_atomically", "subprocess_grader", "write_tables"]
 
 REQUIRED = ("submission", "score", "max_score", "stages", "error")
 
@@ -103,7 +104,8 @@ def grade_batch(submissions: Sequence[Submission], out_dir: str | Path, *, jobs:
             try:
                 result = dict(grade_one(sub))
             except Exception as exc:  # noqa: BLE001 - one submission never stops the batch
-                result = error_result(sub.origin, _sentence(exc), time.perf_counter() - start)
+                result = error_result(sub.origin, failure_sentence(exc),
+                                      time.perf_counter() - start)
         result["submission"] = sub.origin        # the archive, not where it was extracted
         write_atomically(out_dir / f"{sub.name}.json", report.dumps(result) + "\n")
         done = f"{result['score']:g}/{result['max_score']:g}" if not result.get("error") \
@@ -126,10 +128,9 @@ def write_tables(results: Mapping[str, Mapping], out_dir: Path) -> None:
     write_atomically(out_dir / "summary.csv", report.summary_csv(data))
 
 
-def _sentence(exc: BaseException) -> str:
+def failure_sentence(exc: BaseException) -> str:
+    """What went wrong, in one line: a user's error as it is, anything else named by its type."""
     text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-    from mbot_lab.errors import MbotLabError
-
     if isinstance(exc, MbotLabError):
         return text
     return f"the grader stopped with {type(exc).__name__}" + (f": {text}" if text else "")

@@ -43,6 +43,7 @@ METADATA = "submission_metadata.yml"
 ARCHIVE_SUFFIXES = (".zip", ".tar.gz", ".tgz", ".tar")
 _WRAPPER_DEPTH = 4               # folders looked through to find a submission
 _IGNORED = ("__MACOSX", "__pycache__")
+_RESERVED = ("scores", "summary")          # a batch's own files: scores.csv, summary.json
 
 
 class SubmissionError(MbotLabError):
@@ -198,7 +199,7 @@ def _safe(name: str) -> str:
 
 
 def _unique(found: list[Submission]) -> list[Submission]:
-    seen: dict[str, int] = {}
+    seen: dict[str, int] = {name: 1 for name in _RESERVED}
     out = []
     for submission in found:
         count = seen[submission.name] = seen.get(submission.name, 0) + 1

@@ -84,7 +84,9 @@ def run(args: argparse.Namespace) -> int:
         try:
             submissions = _locate(args, scratch)
         except MbotLabError as exc:
-            _write_machine_outputs(args, _failed(args.submissions[0], str(exc)))
+            from grader.batch import error_result
+
+            _write_machine_outputs(args, error_result(args.submissions[0], str(exc)))
             raise
         grade_one = in_process_grader(rubric, stages, cases)
         if len(submissions) == 1 and not args.out:
@@ -106,7 +108,7 @@ def parse_stages(text: str | None, known: list[str]) -> list[str] | None:
 def in_process_grader(rubric, stages, cases, *, hidden: bool = True):
     """A `grade_one` for `grader.batch`: `grader.core.grade_submission` in this process, whatever
     it raises turned into the result's ``error``."""
-    from grader.batch import _sentence, error_result
+    from grader.batch import error_result, failure_sentence
     from grader.core import grade_submission
 
     progress = (lambda line: print(line, file=sys.stderr, flush=True)) if sys.stderr.isatty() \
@@ -119,7 +121,7 @@ def in_process_grader(rubric, stages, cases, *, hidden: bool = True):
             result = grade_submission(submission.directory, rubric=rubric, stages=stages,
                                       cases=cases, hidden=hidden, progress=progress)
         except Exception as exc:  # noqa: BLE001 - a result is always written
-            return error_result(submission.origin, _sentence(exc))
+            return error_result(submission.origin, failure_sentence(exc))
         return {**result, "submission": submission.origin}
 
     return grade_one
@@ -129,17 +131,15 @@ def _locate(args: argparse.Namespace, scratch: str) -> list:
     from grader.submission import Submission, SubmissionError, locate
 
     if not args.as_is:
-        return locate(args.submissions, scratch=scratch)
+        found = locate(args.submissions, scratch=scratch)
+        if args.out:     # a batch's --out folder inside the batch is not a submission
+            out = Path(args.out).resolve()
+            found = [s for s in found if s.source is None or Path(s.source).resolve() != out]
+        return found
     directory = Path(args.submissions[0])
     if len(args.submissions) != 1 or not directory.is_dir():
         raise SubmissionError("--as-is grades one directory")
     return [Submission(directory.name, directory)]
-
-
-def _failed(submission: str, error: str) -> dict:
-    from grader.batch import error_result
-
-    return error_result(submission, error)
 
 
 def _write_machine_outputs(args: argparse.Namespace, result: dict) -> None:

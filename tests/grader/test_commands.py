@@ -162,3 +162,16 @@ def test_bench_grade_times_the_reference_and_a_batch(fake_core, capsys):
     assert list(data["one"]["stages"]) == ["planning.astar"] and data["one"]["wall_s"] >= 0
     assert data["batch"]["submissions"] == 3 and data["batch"]["graded"] == 3
     assert data["batch"]["same_score"] is True and len(fake_core) == 4
+
+
+def test_a_batch_folder_holding_its_out_folder_grades_only_the_submissions(fake_core, tmp_path,
+                                                                            capsys):
+    batch = tmp_path / "class"
+    _student(batch / "alice", "slam.action_model")
+    _student(batch / "summary", "slam.action_model")          # a student folder named summary
+    assert main(["grade", str(batch), "--out", str(batch / "grades")]) == 0
+    assert main(["grade", str(batch), "--out", str(batch / "grades")]) == 0
+    names = sorted(p.name for p in (batch / "grades").glob("*.json"))
+    assert names == ["alice.json", "summary-2.json", "summary.json"]
+    assert json.loads((batch / "grades" / "summary.json").read_text())["submissions"] == 2
+    assert len(fake_core) == 2

@@ -1,7 +1,7 @@
 """The real grader through the real commands, on cheap stages: the reference scores full marks,
-the pristine stubs (taken from the package, not a student's working copy) score 0 naming each file
-and function; a batch with --jobs 2 in processes of their own; the Gradescope bundle unpacked and
-run as Gradescope runs it."""
+unfilled stubs (made here from the reference's interface, so a student's filled-in `assignments/`
+changes nothing) score 0 naming each file; a batch with --jobs 2 in processes of their own; the
+Gradescope bundle unpacked and run as Gradescope runs it."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from grader.submission import reference_submission
-from mbot_lab.components import ASSIGNMENTS_DIR
+from mbot_lab.components import component_names, public_api, reference_module
 
 STAGES = "control.pid,slam.resampling"
 SMALL_RUBRIC = """\
@@ -44,8 +44,20 @@ def reference(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def stubs(tmp_path_factory):
+    """Every component with the reference's names, each function and class raising
+    NotImplementedError as an unfilled stub does."""
     target = tmp_path_factory.mktemp("stubs") / "stubs"
-    shutil.copytree(ASSIGNMENTS_DIR, target, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in component_names():
+        lines = []
+        for attr, obj in public_api(reference_module(name)).items():
+            if isinstance(obj, type):
+                lines += [f"class {attr}:", "    def __init__(self, *args, **kwargs):",
+                          "        raise NotImplementedError", ""]
+            else:
+                lines += [f"def {attr}(*args, **kwargs):", "    raise NotImplementedError", ""]
+        path = (target / Path(*name.split("."))).with_suffix(".py")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("\n".join(lines))
     return target
 
 
@@ -61,8 +73,8 @@ def test_the_reference_scores_full_marks_and_the_stubs_zero(reference, stubs, tm
     assert "total 0/8 (0.0 %)" in done.stdout
     tests = json.loads((tmp_path / "results.json").read_text())["tests"]
     assert [t["score"] for t in tests] == [0.0] * len(tests) and len(tests) == 3
-    assert "write PID.reset() in" in tests[0]["output"] and "control/pid.py" in tests[0]["output"]
-    assert "slam/resampling.py" in tests[1]["output"] and "not implemented" in tests[1]["output"]
+    for test, file in zip(tests, ("control/pid.py", "slam/resampling.py", "slam/resampling.py")):
+        assert "not implemented" in test["output"] and file in test["output"]
 
 
 def test_check_says_pass_or_fail_and_exits_0_or_1(reference, stubs):
