@@ -133,8 +133,7 @@ def _expand(path: Path, name: str, scratch: Path, *, batch: bool, depth: int,
     if _flat_files(path):
         return [Submission(name, _lay_out(path, _fresh(scratch, name)), source=source)]
     members = _members(path)
-    if len(members) == 1 and members[0].is_dir() and depth < _WRAPPER_DEPTH \
-            and (extracted or not (batch and _holds_submission(members[0]))):
+    if len(members) == 1 and depth < _WRAPPER_DEPTH and _wraps(members[0], batch, extracted):
         return _expand(members[0], name, scratch, batch=batch, depth=depth + 1, source=source)
     if batch and members:
         found = []
@@ -146,6 +145,15 @@ def _expand(path: Path, name: str, scratch: Path, *, batch: bool, depth: int,
         return [Submission(name, path, source=source)]   # graded as it is: its files are missing
     raise SubmissionError(f"{path}: no submission here (expected files such as "
                           f"slam/action_model.py, a folder assignments/, or archives of them)")
+
+
+def _wraps(member: Path, batch: bool, extracted: bool) -> bool:
+    """Whether the only entry of a folder is a wrapper around what the folder holds, not a batch of
+    one: a folder, unless it holds a submission itself where a batch may be (an archive's content
+    excepted); an archive, where no batch may be (a student's upload of a .zip)."""
+    if member.is_dir():
+        return extracted or not (batch and _holds_submission(member))
+    return not batch
 
 
 def _holds_submission(directory: Path) -> bool:

@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from grader.core import grade_submission
     from grader.rubric import load_rubric
     from grader.submission import locate, reference_submission
-    from mbot_lab.commands.grade import in_process_grader, parse_stages
+    from mbot_lab.commands.grade import grade_options, in_process_grader, parse_stages
 
     rubric = load_rubric(args.rubric)
     stages = parse_stages(args.stages, rubric.stages)
@@ -58,8 +58,7 @@ def run(args: argparse.Namespace) -> int:
             folder = Path(tmp) / "class"
             for i in range(args.batch):
                 shutil.copytree(reference, folder / f"reference-{i:02d}")
-            options = ["--rubric", str(rubric.path)] + (["--stages", ",".join(stages)] if stages else [])
-            grade_one = subprocess_grader(options) if args.jobs > 1 else \
+            grade_one = subprocess_grader(grade_options(rubric, stages, None)) if args.jobs > 1 else \
                 in_process_grader(rubric, stages, None)
             start = time.perf_counter()
             results = grade_batch(locate([folder], scratch=Path(tmp) / "scratch"),

@@ -83,6 +83,9 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="mbot-lab-grade-") as scratch:
         try:
             submissions = _locate(args, scratch)
+            if len(submissions) > 1 and (args.gradescope or args.junit):
+                raise MbotLabError(f"{len(submissions)} submissions: --gradescope and --junit take "
+                                   f"one; a batch writes its results to --out DIR")
         except MbotLabError as exc:
             from grader.batch import error_result
 
@@ -127,6 +130,14 @@ def in_process_grader(rubric, stages, cases, *, hidden: bool = True):
     return grade_one
 
 
+def grade_options(rubric, stages: list[str] | None, cases: Path | None) -> list[str]:
+    """The options of an ``mbot-lab grade`` process that grades as this one does."""
+    options = ["--rubric", str(rubric.path)]
+    options += ["--stages", ",".join(stages)] if stages else []
+    options += ["--cases", str(cases)] if cases else []
+    return options
+
+
 def _locate(args: argparse.Namespace, scratch: str) -> list:
     from grader.submission import Submission, SubmissionError, locate
 
@@ -168,16 +179,10 @@ def _grade_batch(args: argparse.Namespace, submissions: list, grade_one, rubric,
     from grader import report
     from grader.batch import grade_batch, subprocess_grader
 
-    if args.gradescope or args.junit:
-        raise MbotLabError(f"{len(submissions)} submissions: --gradescope and --junit take one; "
-                           f"a batch writes its results to --out DIR")
     if not args.out:
         raise MbotLabError(f"{len(submissions)} submissions: give --out DIR for their results")
     if args.jobs > 1:
-        options = ["--rubric", str(rubric.path)]
-        options += ["--stages", ",".join(stages)] if stages else []
-        options += ["--cases", str(cases)] if cases else []
-        grade_one = subprocess_grader(options)
+        grade_one = subprocess_grader(grade_options(rubric, stages, cases))
     results = grade_batch(submissions, args.out, jobs=args.jobs, grade_one=grade_one,
                           stages=stages or rubric.stages,
                           progress=lambda line: print(line, file=sys.stderr, flush=True))

@@ -84,6 +84,12 @@ def test_an_unreadable_archive_is_one_sentence_and_a_gradescope_result_that_says
     assert "not a readable" in err and "\n" not in err
     results = json.loads(gs.read_text())
     assert results["score"] == 0.0 and results["output"].startswith("Not graded: ")
+    two = tmp_path / "upload"
+    _student(two / "a", "slam.action_model")
+    _student(two / "b", "slam.action_model")
+    assert main(["grade", str(two), "--gradescope", str(gs)]) == 2
+    assert "2 submissions: --gradescope and --junit take one" in capsys.readouterr().err
+    assert "--gradescope and --junit take one" in json.loads(gs.read_text())["output"]
 
 
 def test_a_batch_writes_a_json_per_submission_and_resumes(fake_core, tmp_path, capsys):

@@ -86,6 +86,16 @@ def test_a_zip_of_a_wrapped_checkout_is_looked_through(tmp_path):
     assert not any(p.name == "__MACOSX" for p in (tmp_path / "s").rglob("*"))
 
 
+def test_an_archive_inside_a_gradescope_submission_folder_is_extracted(tmp_path):
+    export = tmp_path / "export"
+    (export / "submission_1").mkdir(parents=True)
+    _zip(export / "submission_1" / "botlab.zip", {"slam/mapping.py": b"x = 1\n"})
+    (export / "submission_metadata.yml").write_text("submission_1:\n  :submitters:\n  - :name: Al\n")
+    [sub] = locate([export], scratch=tmp_path / "s")
+    assert sub.name == "Al" and (sub.directory / "slam" / "mapping.py").read_text() == "x = 1\n"
+    assert sub.source == export / "submission_1"
+
+
 def test_a_tar_gz_is_extracted(tmp_path):
     source = _shaped(tmp_path / "src", "control/pid.py")
     archive = tmp_path / "dave.tar.gz"
