@@ -15,10 +15,11 @@ import json
 import math
 import textwrap
 import xml.etree.ElementTree as ET
-from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-__all__ = ["jsonable", "dumps", "format_value", "verdict", "table", "gradescope", "junit",
+from mbot_lab.commands._options import to_json
+
+__all__ = ["dumps", "format_value", "verdict", "table", "gradescope", "junit",
            "scores_csv", "summary", "summary_csv", "LEADERBOARD", "WIDTH"]
 
 WIDTH = 100                       # columns of the terminal report
@@ -32,25 +33,9 @@ LEADERBOARD = (("PF update ratio", "pf_update_ratio", "asc"),
                ("SLAM RMSE [m]", "slam_rmse_m", "asc"))
 
 
-def jsonable(value: Any) -> Any:
-    """`value` as strict JSON data: numpy scalars and arrays as Python numbers and lists, tuples as
-    lists, and NaN / ±Infinity (which JSON cannot hold) as None."""
-    if isinstance(value, Mapping):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
-        return jsonable(value.tolist())          # numpy scalar or array
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
 def dumps(value: Any, indent: int | None = 2) -> str:
-    """Strict JSON text (no NaN, no Infinity) of `value`."""
-    return json.dumps(jsonable(value), indent=indent, allow_nan=False)
+    """Strict JSON text (no NaN, no Infinity) of `value`: the commands' `to_json`."""
+    return to_json(value, indent=indent)
 
 
 # -- the terminal ---------------------------------------------------------------------------------
@@ -69,7 +54,7 @@ def format_value(value: Any, width: int = 10) -> str:
     elif isinstance(value, str):
         text = value
     else:
-        text = json.dumps(jsonable(value), separators=(",", ":"))
+        text = json.dumps(value, separators=(",", ":"), default=str)
     return text if len(text) <= width else text[: width - 1] + "…"
 
 
@@ -168,7 +153,7 @@ def gradescope(result: Mapping[str, Any]) -> dict:
            "tests": tests,
            "leaderboard": [{"name": label, "value": board[key], "order": order}
                            for label, key, order in LEADERBOARD if board.get(key) is not None]}
-    return jsonable(out)
+    return out
 
 
 # -- JUnit ----------------------------------------------------------------------------------------
@@ -260,9 +245,9 @@ def summary(results: Mapping[str, Mapping[str, Any]]) -> dict:
                        "max_score": max((e["max_score"] for e in entries), default=0.0),
                        "pass_rate": sum(bool(e.get("passed")) for e in entries) / len(entries),
                        "mean_points": sum(e["score"] for e in entries) / len(entries)})
-    return jsonable({"submissions": len(results), "graded": len(graded),
-                     "mean_score": sum(r["score"] for r in graded) / len(graded) if graded else None,
-                     "checks": checks})
+    return {"submissions": len(results), "graded": len(graded),
+            "mean_score": sum(r["score"] for r in graded) / len(graded) if graded else None,
+            "checks": checks}
 
 
 def summary_csv(summary_data: Mapping[str, Any]) -> str:

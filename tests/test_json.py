@@ -63,8 +63,14 @@ def _capture_with_a_nan_pose(path: Path) -> Path:
 
 
 def _cheap_json_runs(tmp_path) -> dict:
+    from grader.submission import reference_submission
+
+    reference = str(reference_submission(tmp_path / "reference"))
     return {
         ("bench", "exploration"): ["--time-limit", "1"],
+        ("bench", "grade"): ["--stages", "control.pid", "--batch", "0"],
+        ("check",): ["control.pid", "--submission", reference],
+        ("grade",): [reference, "--stages", "control.pid"],
         ("bench", "planning"): ["--no-peers"],
         ("bench", "sim"): ["--duration", "0.2", "--repeats", "1"],
         ("bench", "slam"): ["--repeats", "1", "--no-replay"],

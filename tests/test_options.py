@@ -44,12 +44,14 @@ def _cheap(tmp_path) -> dict:
     capture.write_bytes(b"")
     return {
         ("bench", "exploration"): ["--time-limit", "1"],
+        ("bench", "grade"): ["--stages", "control.pid", "--jobs", "1"],
         ("bench", "planning"): ["--no-peers"],
         ("bench", "sim"): ["--duration", "0.2", "--repeats", "1"],
         ("bench", "slam"): ["--repeats", "1", "--no-replay"],
         ("bench", "tui"): ["--no-terminal"],
         ("calibrate",): ["--step", "0.5", "--hold", "0.2", "--out", str(tmp_path / "cal.toml")],
         ("drive-square",): ["--size", "0.25", "--loops", "1"],
+        ("grade",): [str(ASTAR), "--stages", "control.pid"],
         ("plan",): [str(ASTAR / "empty.map"), "--start", "0", "0", "--goal", "0.5", "0.5"],
         ("plan-test",): ["empty", "--repeats", "1"],
         ("replay",): [str(CONVEX_LOG), "--particles", "20"],

@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from mbot_lab.commands._options import print_json
+from mbot_lab.commands._options import number, print_json
 
 NAME = "grade"
 HELP = "wall time to grade the reference, per stage, and a batch"
@@ -28,9 +28,10 @@ HELP = "wall time to grade the reference, per stage, and a batch"
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stages", metavar="S,…", help="grade only these stages (default: all)")
     parser.add_argument("--rubric", metavar="FILE", help="rubric file (default grader/rubric.toml)")
-    parser.add_argument("--batch", type=int, default=10, metavar="N",
+    parser.add_argument("--batch", type=number(int, min=0), default=10, metavar="N",
                         help="copies of the reference in the batch (default 10; 0: no batch)")
-    parser.add_argument("--jobs", type=int, default=2, metavar="J", help="batch jobs (default 2)")
+    parser.add_argument("--jobs", type=number(int, min=1), default=2, metavar="J",
+                        help="batch jobs (default 2)")
     parser.add_argument("--json", action="store_true", help="JSON output (the default; kept for symmetry)")
 
 

@@ -27,6 +27,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from mbot_lab.commands._options import number
 from mbot_lab.errors import MbotLabError
 
 NAME = "grade"
@@ -40,7 +41,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cases", metavar="DIR", help="folder of hidden cases")
     parser.add_argument("--rubric", metavar="FILE", help="rubric file (default grader/rubric.toml)")
     parser.add_argument("--out", metavar="DIR", help="batch: a JSON per submission, scores.csv, summary")
-    parser.add_argument("--jobs", type=_positive, default=1, metavar="N",
+    parser.add_argument("--jobs", type=number(int, min=1), default=1, metavar="N",
                         help="submissions graded at the same time (default 1)")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
     parser.add_argument("--gradescope", metavar="FILE", help="write Gradescope's results.json")
@@ -49,16 +50,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="write the Gradescope autograder bundle instead of grading")
     # One directory graded as it is (the processes of --jobs N get their submission this way).
     parser.add_argument("--as-is", action="store_true", help=argparse.SUPPRESS)
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive whole number")
-    return value
 
 
 def run(args: argparse.Namespace) -> int:

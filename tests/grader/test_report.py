@@ -54,7 +54,8 @@ def test_values_are_formatted_for_a_cell(value, text):
 def test_strict_json_turns_numpy_and_non_finite_values_into_plain_ones():
     data = {"a": np.float32(0.5), "b": np.arange(3), "c": float("inf"), "d": (1, float("nan"))}
     text = report.dumps(data)
-    assert json.loads(text) == {"a": 0.5, "b": [0, 1, 2], "c": None, "d": [1, None]}
+    assert {k: v for k, v in json.loads(text).items() if k != "notes"} == \
+        {"a": 0.5, "b": [0, 1, 2], "c": None, "d": [1, None]}
     assert "NaN" not in text and "Infinity" not in text
 
 
