@@ -13,3 +13,47 @@ settings.register_profile("ci", deadline=None, max_examples=100, derandomize=Tru
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("dev", deadline=None, max_examples=30)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
+
+
+import inspect  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+
+
+def write_pristine_stubs(target: Path) -> Path:
+    """Unfilled stubs of every component, made from the reference's interface (not from
+    `assignments/`, which a student fills in): the interface names come from the reference, and
+    each function and method of the student's answer raises NotImplementedError."""
+    from mbot_lab.boundary.wire import known_dataclasses
+    from mbot_lab.components import component_names, public_api, reference_module
+
+    interface = set(known_dataclasses().values())
+    for name in component_names():
+        reference = reference_module(name)
+        lines = [f"from {reference.__name__} import *  # noqa: F403", ""]
+        for attr, obj in public_api(reference).items():
+            if getattr(obj, "__module__", None) != reference.__name__ or obj in interface:
+                continue
+            if inspect.isclass(obj):
+                lines += [f"class {attr}:", "    def __init__(self, *args, **kwargs):", "        pass"]
+                for method, fn in vars(obj).items():
+                    if not method.startswith("_") and (inspect.isfunction(fn) or isinstance(fn, property)):
+                        lines += ["", f"    def {method}(self, *args, **kwargs):",
+                                  "        raise NotImplementedError"]
+                        if isinstance(fn, property):
+                            lines[-2:] = ["    @property", f"    def {method}(self):",
+                                          "        raise NotImplementedError"]
+                lines.append("")
+            elif inspect.isfunction(obj):
+                lines += [f"def {attr}(*args, **kwargs):", "    raise NotImplementedError", ""]
+        path = (target / Path(*name.split("."))).with_suffix(".py")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("\n".join(lines) + "\n")
+    return target
+
+
+@pytest.fixture(scope="session")
+def pristine_stubs(tmp_path_factory) -> Path:
+    """A submission folder of unfilled stubs (see `write_pristine_stubs`)."""
+    return write_pristine_stubs(tmp_path_factory.mktemp("pristine") / "stubs")

@@ -70,13 +70,13 @@ def test_truncated_log_is_a_warning_not_a_failure(tmp_path):
     assert "are not a complete event" in data["warnings"][0]
 
 
-def test_an_unfilled_stub_is_one_sentence_naming_component_file_and_function():
+def test_an_unfilled_stub_is_one_sentence_naming_component_file_and_function(pristine_stubs):
     from mbot_lab.paths import DRIVE_SQUARE_LOG
 
     result = _run("replay", str(DRIVE_SQUARE_LOG), "--mode", "slam", "--particles", "50",
-                  "--student", "slam.resampling")
+                  "--student", "slam.resampling", "--submission", str(pristine_stubs))
     assert result.returncode == 2
     message = result.stderr.strip()
     assert "\n" not in message and "Traceback" not in message
-    assert "slam.resampling" in message and "assignments/slam/resampling.py" in message
+    assert "slam.resampling" in message and "slam/resampling.py" in message
     assert "()" in message  # the function to write

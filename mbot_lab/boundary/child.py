@@ -166,7 +166,18 @@ class Server:
         return {"value": self.codec.encode(value, out), "mutated": mutated}
 
     def op_getattr(self, header, buffers, out) -> dict:
-        value = getattr(self._handle(header["handle"]), str(header["name"]))
+        from mbot_lab.boundary.guard import failure
+
+        obj, name = self._handle(header["handle"]), str(header["name"])
+        try:
+            value = getattr(obj, name)
+        except AttributeError:
+            raise
+        except BaseException as exc:  # noqa: B036 - a student's property failed
+            module = type(obj).__module__
+            component = module.split(".", 1)[1] if module.startswith("_submission_") else module
+            raise failure(component, f"{type(obj).__name__}.{name}",
+                          getattr(sys.modules.get(module), "__file__", None), exc) from None
         if callable(value) and (inspect.ismethod(value) or inspect.isfunction(value)):
             return {"callable": True, "line": _first_line(getattr(value, "__func__", value))}
         return {"value": self.codec.encode(value, out)}

@@ -119,8 +119,8 @@ def test_the_student_process_gives_the_same_numbers_as_this_process(tmp_path):
     assert math.isfinite(runs[0]["rmse"]["aligned"]["position"])
 
 
-def test_an_unfilled_stub_in_the_student_process_names_the_function_to_write(tmp_path):
-    registry = Registry.from_spec("slam.resampling", submission=_stub_copy(tmp_path, "slam.resampling"))
+def test_an_unfilled_stub_in_the_student_process_names_the_function_to_write(pristine_stubs):
+    registry = Registry.from_spec("slam.resampling", submission=pristine_stubs)
     try:
         module = registry.load("slam.resampling")
         with pytest.raises(Exception, match=r"slam.resampling is still the stub: write "
@@ -128,16 +128,6 @@ def test_an_unfilled_stub_in_the_student_process_names_the_function_to_write(tmp
             module.low_variance_resample(np.zeros((4, 3)), np.full(4, 0.25), np.random.default_rng(0))
     finally:
         registry.close()
-
-
-def _stub_copy(tmp_path: Path, name: str) -> Path:
-    import assignments
-
-    relative = Path(*name.split(".")).with_suffix(".py")
-    target = tmp_path / "stubs" / relative
-    target.parent.mkdir(parents=True)
-    target.write_text((Path(assignments.__file__).parent / relative).read_text())
-    return tmp_path / "stubs"
 
 
 def test_sys_exit_at_import_is_a_sentence(tmp_path):

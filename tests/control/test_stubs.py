@@ -30,16 +30,17 @@ def test_stub_matches_reference(name):
                         f"{attr}.{method}"
 
 
-def test_unfilled_stub_names_the_file_to_write():
-    odometry = Registry(frozenset({"odometry.odometry"})).load("odometry.odometry")
+def test_unfilled_stub_names_the_file_to_write(pristine_stubs):
+    odometry = Registry(frozenset({"odometry.odometry"}), pristine_stubs).load("odometry.odometry")
     odo = odometry.Odometry(preset("mbot-classic"))
     with pytest.raises(StubNotImplemented, match=r"Odometry.update\(\) in .*odometry.py"):
         odo.update(Encoders(0, 0, 0, 0, 0))
 
 
-def test_simulated_pico_runs_the_students_odometry():
+def test_simulated_pico_runs_the_students_odometry(pristine_stubs):
     from mbot_lab.sources.sim import SimSource
 
-    sim = SimSource("square", registry=Registry(frozenset({"odometry.odometry"})), lidar=False)
+    sim = SimSource("square", registry=Registry(frozenset({"odometry.odometry"}), pristine_stubs),
+                    lidar=False)
     with pytest.raises(StubNotImplemented, match="odometry.odometry is still the stub"):
         sim.run(0.1)

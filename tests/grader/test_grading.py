@@ -28,15 +28,6 @@ def reference_submission(root: Path) -> Path:
     return root
 
 
-def stub_submission(root: Path) -> Path:
-    """The pristine stubs of the installed package (not a student's working copy)."""
-    import assignments
-
-    shutil.copytree(Path(assignments.__file__).parent, root,
-                    ignore=shutil.ignore_patterns("__pycache__", "__init__.py"))
-    return root
-
-
 @pytest.fixture(scope="module")
 def reference_grade(tmp_path_factory):
     root = reference_submission(tmp_path_factory.mktemp("reference") / "submission")
@@ -51,8 +42,8 @@ def test_the_reference_scores_everything(reference_grade):
     assert reference_grade["isolation"].startswith("student code: own process and session")
 
 
-def test_the_untouched_stubs_score_nothing_and_name_each_function(tmp_path):
-    result = grade_submission(stub_submission(tmp_path / "stubs"), stages=QUICK_STAGES)
+def test_the_untouched_stubs_score_nothing_and_name_each_function(pristine_stubs):
+    result = grade_submission(pristine_stubs, stages=QUICK_STAGES)
     assert result["score"] == 0
     for name, stage in result["stages"].items():
         for c in stage["checks"]:

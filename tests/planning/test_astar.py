@@ -130,8 +130,8 @@ def test_plan_test_cases_all_pass():
     assert report["successful"]["maze"]["attempts"] == 4 and report["failed"]["filled"]["attempts"] == 5
 
 
-def test_the_stub_says_what_to_write():
-    registry = Registry.from_spec("planning.astar", project_file="/nonexistent")
+def test_the_stub_says_what_to_write(pristine_stubs):
+    registry = Registry.from_spec("planning.astar", pristine_stubs, project_file="/nonexistent")
     with pytest.raises(StubNotImplemented, match="plan_cells"):
         registry.load("planning.astar").plan_cells(np.zeros((2, 2), bool), (0, 0), (1, 1))
 

@@ -26,8 +26,8 @@ def test_stub_matches_reference(name):
             assert got[attr].__doc__, f"{name}.{attr} needs a docstring"
 
 
-def test_an_unfilled_stub_is_reported_as_a_sentence():
-    registry = Registry.from_spec("slam.resampling")
+def test_an_unfilled_stub_is_reported_as_a_sentence(pristine_stubs):
+    registry = Registry.from_spec("slam.resampling", submission=pristine_stubs)
     module = registry.load("slam.resampling")
     with pytest.raises(StubNotImplemented, match="slam.resampling is still the stub"):
         module.low_variance_resample(np.zeros((3, 3)), np.ones(3), np.random.default_rng(0))
