@@ -31,13 +31,15 @@ CHECKS: dict[str, dict[str, Callable[["Context"], "Outcome"]]] = {}
 @dataclass
 class Outcome:
     """passed; fraction of the points earned (default: all or nothing); value: the measured figure;
-    reference: the reference's figure on the same input or run; feedback: what to fix."""
+    reference: the reference's figure on the same input or run; feedback: what to fix; skipped:
+    the check does not apply to this run (no hidden cases given) and counts for nothing."""
 
     passed: bool
     value: Any = None
     reference: Any = None
     feedback: str = ""
     fraction: float | None = None
+    skipped: bool = False
 
 
 @dataclass

@@ -115,9 +115,10 @@ def grade_submission(submission: Path, *, rubric: Rubric | None = None,
                 feedback = outcome.feedback
                 if not outcome.passed and rule.hint:
                     feedback = f"{feedback} Hint: {rule.hint}".strip()
+                points = 0.0 if outcome.skipped else rule.points
                 checks.append(plain({
-                    "name": rule.name, "id": rule.id, "score": round(rule.points * fraction, 6),
-                    "max_score": rule.points, "passed": bool(outcome.passed), "value": outcome.value,
+                    "name": rule.name, "id": rule.id, "score": round(points * fraction, 6),
+                    "max_score": points, "passed": bool(outcome.passed), "value": outcome.value,
                     "threshold": rule.threshold, "reference": outcome.reference,
                     "feedback": feedback, "visibility": rule.visibility, "tags": [name]}))
             registry.close()

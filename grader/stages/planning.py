@@ -61,6 +61,23 @@ def botlab_cases(ctx: Context) -> Outcome:
     return Outcome(not failed, fraction, 1.0, text, fraction=fraction)
 
 
+@check("planning.astar", "hidden_grids")
+def hidden_grids(ctx: Context) -> Outcome:
+    """The instructor's own A* cases (`--cases DIR`: DIR/astar/NAME.map with NAME_poses.txt, in the
+    BotLab format), held to the same rules; the fraction that pass."""
+    from mbot_lab.experiments.plan_test import run_tests
+
+    folder = ctx.cases / "astar" if ctx.cases else None
+    if folder is None or not any(folder.glob("*_poses.txt")):
+        return Outcome(True, None, None, "no hidden A* cases given (--cases DIR/astar)", skipped=True)
+    report = run_tests(repeats=1, folder=folder, registry=ctx.registry)
+    fraction = report["passed"] / max(report["total"], 1)
+    failed = [c for c in report["cases"] if not c["passed"]]
+    return Outcome(not failed, fraction, 1.0, f"{report['passed']}/{report['total']} hidden cases pass"
+                   + (f"; first failure on grid {failed[0]['grid']} case {failed[0]['case']}" if failed else ""),
+                   fraction=fraction)
+
+
 @check("planning.astar", "movingai_optimal")
 def movingai_optimal(ctx: Context) -> Outcome:
     """`plan_cells` on MovingAI scenarios (octile, no corner cutting): the path length must be the

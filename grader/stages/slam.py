@@ -273,3 +273,27 @@ def update_time_ratio(ctx: Context) -> Outcome:
     table = ", ".join(f"{n}: {mine[n]:.2f} ms ({mine[n] / reference[n]:.2f}×)" for n in counts)
     return Outcome(ratio <= limit, round(ratio, 3), 1.0,
                    f"update time per particle count {table}; worst ratio {ratio:.2f} (limit {limit:g})")
+
+
+@check("slam.particle_filter", "hidden_logs")
+def hidden_logs(ctx: Context) -> Outcome:
+    """Full SLAM on the instructor's own logs (`--cases DIR`: DIR/logs/*.log with TRUE_POSE): the
+    worst aligned position RMSE, against the reference's on the same log."""
+    from mbot_lab.experiments.replay import replay_log
+
+    logs = sorted((ctx.cases / "logs").glob("*.log")) if ctx.cases else []
+    if not logs:
+        return Outcome(True, None, None, "no hidden logs given (--cases DIR/logs)", skipped=True)
+    worst, worst_reference, lines = 0.0, 0.0, []
+    for log in logs:
+        got = replay_log(log, registry=ctx.registry, particles=300, seed=ctx.seed)["rmse"]
+        want = ctx.memo(("hidden", str(log)), lambda: replay_log(log, particles=300, seed=ctx.seed)["rmse"])
+        if got is None or want is None:
+            return Outcome(False, None, None, f"{log.name}: no TRUE_POSE to score against")
+        worst = max(worst, got["aligned"]["position"])
+        worst_reference = max(worst_reference, want["aligned"]["position"])
+        lines.append(f"{log.name} {got['aligned']['position']:.3f} m (reference {want['aligned']['position']:.3f})")
+    limit = max(ctx.threshold or 1.5, 0.0) * max(worst_reference, 0.02)
+    return Outcome(worst <= limit, round(worst, 4), round(worst_reference, 4),
+                   "aligned RMSE " + "; ".join(lines) + f" (limit {limit:.3f} m: "
+                   f"{ctx.threshold or 1.5}× the reference's)")

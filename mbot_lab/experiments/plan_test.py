@@ -33,10 +33,13 @@ def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radiu
 
     registry = registry or REFERENCE
     astar = registry.load("planning.astar")
-    grids = list(grids or GRIDS)
-    unknown = [g for g in grids if g not in GRIDS]
+    folder = Path(folder)
+    available = GRIDS if folder == Path(ASTAR) else tuple(sorted(
+        p.stem for p in folder.glob("*.map") if (folder / f"{p.stem}_poses.txt").exists()))
+    grids = list(grids or available)
+    unknown = [g for g in grids if g not in available]
     if unknown:
-        raise MbotLabError(f"unknown grid {unknown[0]!r}; grids: {', '.join(GRIDS)}")
+        raise MbotLabError(f"unknown grid {unknown[0]!r}; grids: {', '.join(available)}")
     if repeats < 1:
         raise MbotLabError("--repeats must be at least 1")
     params = astar.PlannerParams(robot_radius=robot_radius)
