@@ -46,7 +46,7 @@ def test_the_untouched_stubs_score_nothing_and_name_each_function(pristine_stubs
     result = grade_submission(pristine_stubs, stages=QUICK_STAGES)
     assert result["score"] == 0
     for name, stage in result["stages"].items():
-        for c in stage["checks"]:
+        for c in (c for c in stage["checks"] if c["max_score"] > 0):   # (no hidden cases given)
             assert c["feedback"].startswith("not implemented: "), (name, c["feedback"])
             assert "is still the stub: write " in c["feedback"]
             assert f"{name.replace('.', '/')}.py" in c["feedback"]
