@@ -170,3 +170,41 @@ def test_plan_test_reports_os_exit_of_a_student_planner(tmp_path):
     assert result.stdout == ""
     assert ("mbot-lab: student component planning.astar: Planner.plan() in "
             "submission/planning/astar.py ended the student's process with exit status 0") in result.stderr
+
+
+PLANNER = textwrap.dedent("""
+    import numpy as np
+    from mbot_lab.planning.astar import PlannerParams, PlanResult, plan_cells
+    from mbot_lab.planning.astar import Planner as _Reference
+
+    class Planner(_Reference):
+        def plan(self, start, goal):
+            result = _Reference.plan(self, start, goal)
+            return PlanResult(result.reason, {change}, result.cells, result.cost)
+
+    def plan(grid, start, goal, params=PlannerParams()):
+        return Planner(grid, params).plan(start, goal)
+""")
+
+
+@pytest.mark.parametrize("change, sentence", [
+    ("result.poses[:, :2]", r"returned an array of shape \(\d+, 2\); PlanResult.poses must be \(N, 3\)"),
+    ("result.poses.T.copy()", r"returned an array of shape \(3, \d+\); PlanResult.poses must be \(N, 3\)"),
+    ("result.poses * np.nan", r"returned PlanResult.poses with \d+ NaN or infinite values"),
+])
+def test_plan_refuses_a_malformed_student_path(tmp_path, change, sentence):
+    import re
+
+    root = tmp_path / "submission"
+    (root / "planning").mkdir(parents=True)
+    (root / "planning" / "astar.py").write_text(PLANNER.replace("{change}", change))
+    result = subprocess.run([sys.executable, "-m", "mbot_lab.cli", "plan", str(MAZE), "--start", "0", "0",
+                             "--goal", "-1.4", "1.9", "--student", "planning.astar", "--submission",
+                             str(root), "--json"], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert result.returncode == 2 and result.stdout == ""
+    assert "Traceback" not in result.stderr
+    assert re.search(r"mbot-lab: student component planning.astar: Planner.plan\(\) in "
+                     r"submission/planning/astar.py:\d+ " + sentence, result.stderr), result.stderr
+
+
+MAZE = Path(__file__).resolve().parents[2] / "worlds" / "astar" / "maze.map"
