@@ -289,7 +289,7 @@ CONTRACTS: dict[str, dict[str, Check]] = {
                      "update_map": nothing},
     "slam.action_model": {"motion_deltas": numbers(3, "(α, Δs, Δθ − α)"),
                           "robot_moved": boolean,
-                          "sample_action": like("particles")},
+                          "sample_action": like("particles", wrapped_column=2)},
     "slam.sensor_model": {"log_likelihood": log_weights},
     "slam.resampling": {"low_variance_indices": indices,
                         "low_variance_resample": like("particles")},
