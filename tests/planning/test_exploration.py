@@ -130,7 +130,7 @@ def test_a_robot_outside_the_map_fails_with_a_reason():
     assert explorer.state == "failed" and "outside the map" in explorer.reason
 
 
-def test_components_come_from_the_registry():
+def test_components_come_from_the_registry(pristine_stubs):
     import pytest
 
     from mbot_lab.components import Registry
@@ -138,9 +138,11 @@ def test_components_come_from_the_registry():
     from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
     grid = OccupancyGrid(np.full((20, 20), -100, np.int8), 0.0, 0.0, 0.05)
-    explorer = Explorer(registry=Registry.from_spec("planning.frontiers", project_file="/nonexistent"))
+    explorer = Explorer(registry=Registry.from_spec("planning.frontiers", pristine_stubs,
+                                                          project_file="/nonexistent"))
     with pytest.raises(StubNotImplemented, match="find_frontiers"):
         explorer.update(grid, Pose2D(0.5, 0.5))
-    with pytest.raises(StubNotImplemented, match="Explorer"):
-        ExplorationNode(Bus(), registry=Registry.from_spec("planning.exploration",
-                                                           project_file="/nonexistent"))
+    node = ExplorationNode(Bus(), registry=Registry.from_spec("planning.exploration", pristine_stubs,
+                                                              project_file="/nonexistent"))
+    with pytest.raises(StubNotImplemented, match=r"Explorer\.update"):
+        node.explorer.update(grid, Pose2D(0.5, 0.5))
