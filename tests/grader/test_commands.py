@@ -58,7 +58,7 @@ def test_grade_json_gradescope_and_junit(fake_core, tmp_path, capsys):
     (["grade", "{tmp}/alice", "--cases", "{tmp}/nocases"], "the hidden cases must be a directory"),
     (["grade"], "give a submission to grade"),
     (["grade", "{tmp}/alice", "{tmp}/bob"], "2 submissions: give --out DIR"),
-    (["grade", "{tmp}/alice", "{tmp}/bob", "--out", "{tmp}/o", "--junit", "j.xml"],
+    (["grade", "{tmp}/alice", "{tmp}/bob", "--out", "{tmp}/o", "--junit", "{tmp}/j.xml"],
      "--gradescope and --junit take one"),
     (["grade", "{tmp}/alice", "--make-autograder", "{tmp}/a.zip"], "give it no submission"),
     (["grade", "--make-autograder", "{tmp}/a.tar"], "is a .zip file"),
