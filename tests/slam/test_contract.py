@@ -12,6 +12,11 @@ SLAM = ["slam.mapping", "slam.action_model", "slam.sensor_model", "slam.resampli
         "slam.particle_filter"]
 
 
+def _parameters(fn):
+    """Names, kinds and defaults (by repr: a student's own copy of a parameter class is equal)."""
+    return [(p.name, p.kind, repr(p.default)) for p in inspect.signature(fn).parameters.values()]
+
+
 @pytest.mark.parametrize("name", SLAM)
 def test_stub_matches_reference(name):
     import importlib
@@ -22,7 +27,7 @@ def test_stub_matches_reference(name):
     assert set(got) == set(ref)
     for attr, obj in ref.items():
         if inspect.isfunction(obj):
-            assert inspect.signature(got[attr]) == inspect.signature(obj), attr
+            assert _parameters(got[attr]) == _parameters(obj), attr
             assert got[attr].__doc__, f"{name}.{attr} needs a docstring"
 
 

@@ -104,7 +104,7 @@ BROKEN = {
 @pytest.mark.parametrize("submission", [None, *BROKEN])
 def test_a_student_stub_that_raises_is_shown_and_the_app_keeps_running(tmp_path, monkeypatch,
                                                                        pristine_stubs, submission):
-    argv = ["--student", "slam.action_model"]
+    argv = ["--student", "slam.action_model", "--record-dir", str(tmp_path)]
     if submission is None:
         argv += ["--submission", str(pristine_stubs)]
     if submission:  # a filled-in stub with a bug, rather than the unfilled one in assignments/
