@@ -76,6 +76,7 @@ def movingai_benchmark(folder: Path, tolerance: float = 1e-3) -> dict:
         scenarios = read_scenarios(scen)
         for name in sorted({s.map_name for s in scenarios}):
             search = CellSearch(read_map(folder / name))   # the per-grid index, outside the timing
+            search.tables
             times, errors, failures = [], [], []
             for s in (s for s in scenarios if s.map_name == name):
                 t0 = time.perf_counter()
@@ -208,7 +209,8 @@ class _Ours:
     def __init__(self, blocked):
         from mbot_lab.planning.jps import CellSearch
 
-        self.search = CellSearch(blocked)   # the per-grid index
+        self.search = CellSearch(blocked)   # the per-grid index: components and jump tables
+        self.search.tables
 
     def __call__(self, start, goal):
         return self.search.path(start, goal)

@@ -264,7 +264,7 @@ class Planner:
     def prepare(self) -> "Planner":
         """Compute now what plans on this map need (components, jump tables, cost graph), as the
         course's ``setMap`` does, so that the first plan is not slower than the others."""
-        self.search
+        self.search.tables
         if self.params.wall_weight > 0:
             self.graph()
         return self

@@ -43,8 +43,15 @@ class CellSearch:
     def __init__(self, blocked: np.ndarray):
         self.blocked = np.ascontiguousarray(blocked, dtype=bool)
         self.labels, _ = ndimage.label(~self.blocked)   # connected components of the free cells
-        self.tables = JumpTables(self.blocked)
+        self._tables: JumpTables | None = None
         self._graph4 = None
+
+    @property
+    def tables(self) -> JumpTables:
+        """The jump tables, built on the first search that needs them."""
+        if self._tables is None:
+            self._tables = JumpTables(self.blocked)
+        return self._tables
 
     def path(self, start, goal, diagonal: bool = True) -> list[tuple[int, int]] | None:
         """Shortest cell path from `start` to `goal` (row, col) inclusive, or None when either is
