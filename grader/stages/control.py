@@ -54,7 +54,7 @@ def fit_line(ctx: Context) -> Outcome:
 def calibration_sweep(ctx: Context) -> Outcome:
     """The duty sweep on the simulator with the student's fit: the largest relative slope error
     of the four fits against the reference's fit of the same sweep."""
-    from mbot_lab.sim.experiments import calibration_sweep as sweep
+    from mbot_lab.experiments.calibration import calibration_sweep as sweep
 
     result = sweep(registry=ctx.registry, duty_step=0.1, hold_s=0.6)
     reference = ctx.memo("calibration_sweep", lambda: sweep(duty_step=0.1, hold_s=0.6))
@@ -113,7 +113,7 @@ def rtr_sequence(ctx: Context) -> Outcome:
 @check("control.wheel_speed", "step_response")
 def step_response(ctx: Context) -> Outcome:
     """The wheel-speed step to 0.5 m/s on the simulator: steady-state error of both wheels."""
-    from mbot_lab.sim.experiments import wheel_step_test
+    from mbot_lab.experiments.step_test import wheel_step_test
 
     result = wheel_step_test(0.5, registry=ctx.registry)
     reference = ctx.memo("step_response", lambda: wheel_step_test(0.5))
@@ -129,7 +129,7 @@ def step_response(ctx: Context) -> Outcome:
 def drive_square(ctx: Context) -> Outcome:
     """The course's drive-square competition: 1 m square, one loop; full, ¾, ½, ¼ credit for a
     final error below 3, 5, 10, 20 cm."""
-    from mbot_lab.sim.routes import drive_square as drive
+    from mbot_lab.experiments.drive_square import drive_square as drive
 
     result = drive(loops=1, registry=ctx.registry)
     reference = ctx.memo("drive_square", lambda: drive(loops=1)["final_error"]["position_m"])

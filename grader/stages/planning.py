@@ -210,7 +210,7 @@ def find_frontiers(ctx: Context) -> Outcome:
 @check("planning.exploration", "small_dungeon")
 def small_dungeon(ctx: Context) -> Outcome:
     """The course's exploration task on the simulator: explore small-dungeon and return home."""
-    from mbot_lab.planning.explore_sim import run_exploration
+    from mbot_lab.experiments.exploration import run_exploration
 
     result = run_exploration("small-dungeon", seed=ctx.seed, time_limit_s=1200.0, registry=ctx.registry)
     explored, home = result["explored_fraction"], result["return_error_m"]

@@ -1,7 +1,7 @@
 """Exploration benchmark on the simulator: the full stack explores a world and returns home.
 
 ``mbot-lab bench exploration [--world small-dungeon large-dungeon] [--seeds 0 1 2]
-[--time-limit S] [--mode slam|mapping]`` runs `mbot_lab.planning.explore_sim.run_exploration` for
+[--time-limit S] [--mode slam|mapping]`` runs `mbot_lab.experiments.exploration.run_exploration` for
 every world and seed and prints JSON: each run's explored_fraction, mapped_free_fraction,
 return_error_m, sim_time_s, wall_s, distance_m and final state, and per world whether every run
 met the targets (≥ 95 % explored, back within 0.05 m of the start). ``--mode mapping`` uses the
@@ -35,7 +35,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.planning.explore_sim import run_exploration
+    from mbot_lab.experiments.exploration import run_exploration
 
     registry = registry_from_args(args)
     runs, worlds = [], {}

@@ -1,5 +1,6 @@
 """Simulator speed: simulated seconds per wall second with the lidar on, the robot driving its
-route with the motion controller (the stack's own load on the bus included).
+route with the motion controller (the stack's own load on the bus included): the experiment
+`mbot_lab.experiments.drive_route`, timed.
 
     mbot-lab bench sim --json
 """
@@ -7,7 +8,6 @@ route with the motion controller (the stack's own load on the bus included).
 from __future__ import annotations
 
 import argparse
-import time
 
 from mbot_lab.commands._options import SEED, number, print_json
 
@@ -27,35 +27,21 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.bus import Bus
-    from mbot_lab.control.motion_node import MotionControllerNode
-    from mbot_lab.sim.routes import route_path, to_start_frame
-    from mbot_lab.sources.sim import SimSource
+    from mbot_lab.config import preset
+    from mbot_lab.experiments.drive_route import drive_route
+    from mbot_lab.sim.worlds import load_world
 
-    walls = []
-    for _ in range(args.repeats):
-        sim = SimSource(args.world, seed=args.seed, lidar=not args.no_lidar)
-        bus = Bus()
-        sim.attach(bus)
-        node = MotionControllerNode(bus)
-        lap = to_start_frame(route_path(sim.world.route), sim.odometry_origin) if len(sim.world.route) else None
-        if lap is not None:
-            node.follow(lap)
-        end = int(round(args.duration * 1e6))
-        start = time.perf_counter()
-        while sim.utime < end:
-            sim.step()
-            if lap is not None and node.done:
-                node.follow(lap)
-        walls.append(time.perf_counter() - start)
-    best = min(walls)
-    steps = int(round(args.duration * 1e6)) // sim._dt_us
+    world, robot = load_world(args.world), preset("mbot-classic")
+    runs = [drive_route(world, args.seed, args.duration, still=not len(world.route), robot=robot,
+                        lidar=not args.no_lidar) for _ in range(args.repeats)]
+    walls = [r["wall_s"] for r in runs]
+    best, last = min(walls), runs[-1]
     print_json({
-        "world": sim.world.name, "lidar": not args.no_lidar,
-        "lidar_rate_hz": sim.robot.lidar.rate_hz, "lidar_beams": sim.robot.lidar.beams,
-        "physics_hz": 1e6 / sim._dt_us, "sim_time_s": args.duration,
+        "world": world.name, "lidar": not args.no_lidar,
+        "lidar_rate_hz": robot.lidar.rate_hz, "lidar_beams": robot.lidar.beams,
+        "physics_hz": last["physics_steps"] / last["sim_time_s"], "sim_time_s": args.duration,
         "wall_s": round(best, 4), "wall_s_all": [round(w, 4) for w in walls],
         "realtime_factor": round(args.duration / best, 1),
-        "steps_per_s": round(steps / best), "messages": dict(sorted(bus.counts.items())),
+        "steps_per_s": round(last["physics_steps"] / best), "messages": last["messages"],
     })
     return 0

@@ -1,6 +1,6 @@
 """What the commands share: the declared range of every numeric option (`number`), the options of
-every command that runs the stack (robot description and student components), and strict JSON
-output (`print_json`)."""
+every command that runs the stack (robot description and student components) or the simulator
+(`add_sim_options`, `sim_kwargs`), and strict JSON output (`print_json`)."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import sys
 from mbot_lab.components import Registry
 from mbot_lab.config import PRESETS, RobotConfig, field_range, load_robot_config
 from mbot_lab.ranges import Range
+from mbot_lab.sim.noise import SimNoise
 
 
 class Number:
@@ -70,6 +71,36 @@ def robot_from_args(args: argparse.Namespace) -> RobotConfig:
 def registry_from_args(args: argparse.Namespace) -> Registry:
     return Registry.from_spec(getattr(args, "student", None), getattr(args, "submission", None),
                               isolation="in-process" if getattr(args, "in_process", False) else "process")
+
+
+def add_sim_options(parser: argparse.ArgumentParser, *, world: str = "convex", calibration: bool = True,
+                    gyrodometry: bool = True) -> None:
+    """--world, --seed, --no-noise, and --calibration / --gyrodometry for the commands whose runs
+    they change (a command that would ignore one does not offer it)."""
+    group = parser.add_argument_group("simulator")
+    group.add_argument("--world", default=world,
+                       help=f"world name (see worlds/README.md), .world or .map file (default: {world})")
+    group.add_argument("--seed", type=SEED, default=0, help="seed of every random effect (default: 0)")
+    if calibration:
+        group.add_argument("--calibration", metavar="TOML", default=None,
+                           help="motor calibration file for the wheel-speed controller "
+                                "(from `mbot-lab calibrate`; default: the nominal model)")
+    if gyrodometry:
+        group.add_argument("--gyrodometry", action="store_true",
+                           help="the simulated Pico integrates odometry with the gyro (Algorithm 1)")
+    group.add_argument("--no-noise", action="store_true",
+                       help="exact sensors and wheels (the motors stay mismatched)")
+
+
+def sim_kwargs(args: argparse.Namespace) -> dict:
+    """Keyword arguments of SimSource and the simulator experiments from the options (robot and
+    registry included; calibration and gyrodometry when the command offers them)."""
+    kwargs = {"seed": args.seed, "robot": robot_from_args(args), "registry": registry_from_args(args),
+              "noise": SimNoise.none() if getattr(args, "no_noise", False) else SimNoise()}
+    for key in ("calibration", "gyrodometry"):
+        if hasattr(args, key):
+            kwargs[key] = getattr(args, key)
+    return kwargs
 
 
 def print_json(data, *, indent: int | None = 2) -> None:

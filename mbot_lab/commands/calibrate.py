@@ -11,15 +11,13 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict
 
-from mbot_lab.commands._options import add_stack_options, number, print_json
+from mbot_lab.commands._options import add_sim_options, add_stack_options, number, print_json, sim_kwargs
 
 NAME = "calibrate"
 HELP = "duty sweep and duty↔speed fit per wheel and direction"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from mbot_lab.sim.options import add_sim_options
-
     add_sim_options(parser, world="square", calibration=False, gyrodometry=False)
     parser.add_argument("--out", default="calibration.toml", metavar="TOML",
                         help="calibration file to write (default: calibration.toml)")
@@ -32,8 +30,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.sim.experiments import calibration_sweep
-    from mbot_lab.sim.options import sim_kwargs
+    from mbot_lab.experiments.calibration import calibration_sweep
 
     kwargs = sim_kwargs(args)
     result = calibration_sweep(args.world, duty_step=args.step, hold_s=args.hold, **kwargs)

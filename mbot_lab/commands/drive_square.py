@@ -12,15 +12,14 @@ from __future__ import annotations
 
 import argparse
 
-from mbot_lab.commands._options import SEED, add_stack_options, number, print_json
+from mbot_lab.commands._options import (SEED, add_sim_options, add_stack_options, number, print_json,
+                                        sim_kwargs)
 
 NAME = "drive-square"
 HELP = "drive the square with the RTR controller; final error"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from mbot_lab.sim.options import add_sim_options
-
     parser.add_argument("--size", type=number(float, min=0, min_open=True, max=10), default=1.0, metavar="M",
                         help="side [m], up to 10 (default 1)")
     parser.add_argument("--loops", type=number(int, min=1, max=100), default=4,
@@ -34,8 +33,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.sim.options import sim_kwargs
-    from mbot_lab.sim.routes import drive_square
+    from mbot_lab.experiments.drive_square import drive_square
 
     seeds = args.seeds or [args.seed]
     kwargs = sim_kwargs(args)

@@ -6,17 +6,17 @@ and `mbot-lab replay` read.
     mbot-lab sim --world small-dungeon --task explore --seed 0 --json
 
 `--task explore` runs the full stack (SLAM, exploration, A*, motion controller) until exploration
-ends or the time limit (`--duration`, default 6000 s: large-dungeon takes 3700–5300 s): `mbot_lab.planning.explore_sim`.
+ends or the time limit (`--duration`, default 6000 s: large-dungeon takes 3700–5300 s).
+Both are experiments: `mbot_lab.experiments.drive_route` and `mbot_lab.experiments.exploration`.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import time
 
-from mbot_lab.bus import Bus
-from mbot_lab.commands._options import add_stack_options, field_number, number, print_json
+from mbot_lab.commands._options import (add_sim_options, add_stack_options, field_number, number,
+                                        print_json, registry_from_args, sim_kwargs)
 from mbot_lab.config import LidarConfig
 from mbot_lab.errors import MbotLabError
 
@@ -27,8 +27,6 @@ EXPLORE_IGNORES = ("record", "drive", "no_lidar", "lidar_rate", "world_odometry"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from mbot_lab.sim.options import add_sim_options
-
     add_sim_options(parser)
     parser.add_argument("--task", choices=("drive", "explore"), default="drive",
                         help="drive: the route or stand still (default); explore: the full stack "
@@ -50,71 +48,43 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.control.motion_node import MotionControllerNode
-    from mbot_lab.sim.options import sim_kwargs
-    from mbot_lab.sim.recorder import Recorder
-    from mbot_lab.sim.routes import route_path, to_start_frame
-    from mbot_lab.sources.sim import SimSource
+    from mbot_lab.experiments.drive_route import drive_route
+    from mbot_lab.sim.worlds import load_world
 
     if args.task == "explore":
         return _explore(args)
-    args.duration = 30.0 if args.duration is None else args.duration
     kwargs = sim_kwargs(args)
     if args.lidar_rate is not None:
         robot = kwargs["robot"]
         kwargs["robot"] = robot.replace(lidar=dataclasses.replace(robot.lidar, rate_hz=args.lidar_rate))
-    sim = SimSource(args.world, lidar=not args.no_lidar, world_odometry=args.world_odometry, **kwargs)
-    bus = Bus()
-    sim.attach(bus)
-    drive = args.drive or ("route" if len(sim.world.route) else "still")
-    if drive == "route" and not len(sim.world.route):
-        raise MbotLabError(f"world {sim.world.name!r} has no route to drive (use --drive still)")
-    recorder = Recorder(bus, args.record, lambda: sim.utime, sim.robot.gyro_units) \
-        if args.record else None
-    node = lap = None
-    if drive == "route":
-        node = MotionControllerNode(bus, registry=sim.registry)
-        lap = to_start_frame(route_path(sim.world.route), sim.odometry_origin)
-        node.follow(lap)
-    end = int(round(args.duration * 1e6))
-    laps = 0
-    start = time.perf_counter()
-    try:
-        while sim.utime < end and sim.step():
-            if node is not None and node.done:
-                laps += 1
-                node.follow(lap)
-    finally:
-        if recorder is not None:
-            recorder.close()
-        sim.close()
-    wall = time.perf_counter() - start
-    truth = sim.true_pose
-    summary = {
-        "world": sim.world.name, "seed": sim.seed, "drive": drive, "lidar": not args.no_lidar,
-        "sim_time_s": sim.utime * 1e-6, "wall_s": round(wall, 3),
-        "realtime_factor": round(sim.utime * 1e-6 / wall, 1) if wall > 0 else None,
-        "laps": laps,
-        "true_pose": {"x": truth.x, "y": truth.y, "theta": truth.theta},
-        "odometry_drift_m": sim.odometry_pose.distance_to(truth),
-        "messages": dict(sorted(bus.counts.items())),
-        "record": args.record, "events": recorder.count if recorder else 0,
-    }
+    world = load_world(args.world)
+    drive = args.drive or ("route" if len(world.route) else "still")
+    if drive == "route" and not len(world.route):
+        raise MbotLabError(f"world {world.name!r} has no route to drive (use --drive still)")
+    result = drive_route(world, duration_s=30.0 if args.duration is None else args.duration,
+                         still=drive == "still", lidar=not args.no_lidar, record=args.record,
+                         world_odometry=args.world_odometry, **kwargs)
+    wall = result["wall_s"]
+    summary = {key: result[key] for key in ("world", "seed", "drive", "lidar", "sim_time_s")}
+    summary.update(wall_s=round(wall, 3),
+                   realtime_factor=round(result["sim_time_s"] / wall, 1) if wall > 0 else None,
+                   **{key: result[key] for key in ("laps", "true_pose", "odometry_drift_m", "messages")},
+                   record=args.record, events=result["events"])
     if args.json:
         print_json(summary)
     else:
+        truth = summary["true_pose"]
         print(f"sim:{summary['world']} seed {summary['seed']}: {summary['sim_time_s']:.1f} s simulated "
-              f"in {wall:.2f} s ({summary['realtime_factor']}x), drive={drive}, laps={laps}")
-        print(f"  true pose ({truth.x:.3f}, {truth.y:.3f}, {truth.theta:.3f}), odometry drift "
+              f"in {wall:.2f} s ({summary['realtime_factor']}x), drive={drive}, laps={summary['laps']}")
+        print(f"  true pose ({truth['x']:.3f}, {truth['y']:.3f}, {truth['theta']:.3f}), odometry drift "
               f"{summary['odometry_drift_m'] * 1000:.1f} mm")
-        if recorder:
-            print(f"  wrote {recorder.count} events to {args.record}")
+        if args.record:
+            print(f"  wrote {summary['events']} events to {args.record}")
     return 0
 
 
 def _explore(args: argparse.Namespace) -> int:
-    from mbot_lab.commands._options import registry_from_args
-    from mbot_lab.planning.explore_sim import run_exploration
+    from mbot_lab.experiments.exploration import run_exploration
 
     limit = 6000.0 if args.duration is None else args.duration
     ignored = [f"--{dest.replace('_', '-')}" for dest in EXPLORE_IGNORES if getattr(args, dest, None)]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 
-from mbot_lab.commands._options import add_stack_options, number, print_json
+from mbot_lab.commands._options import add_sim_options, add_stack_options, number, print_json, sim_kwargs
 from mbot_lab.errors import MbotLabError
 
 NAME = "step-test"
@@ -21,8 +21,6 @@ HELP = "wheel-speed or body-velocity step responses"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from mbot_lab.sim.options import add_sim_options
-
     what = parser.add_mutually_exclusive_group(required=True)
     what.add_argument("--wheel", type=number(float), metavar="V", help="wheel speed step [m/s], not 0")
     what.add_argument("--body", action="store_true", help="the report's body-velocity sequences")
@@ -35,8 +33,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.sim.experiments import body_step_test, wheel_step_test
-    from mbot_lab.sim.options import sim_kwargs
+    from mbot_lab.experiments.step_test import body_step_test, wheel_step_test
 
     kwargs = sim_kwargs(args)
     if args.wheel is not None:

@@ -11,7 +11,7 @@ Components (each with its stub in assignments/planning/):
 
 Helpers: `jps` (Jump Point Search) and `grid_graph` (the grid as a sparse graph, scipy's Dijkstra),
 the planner's fast paths; `exploration_node` (the explorer on the bus); `movingai` (benchmark
-readers), `botlab_cases` (the course's A* test cases),
-`reveal_world` (an ideal-lidar stand-in for the simulator), `explore_sim` (exploration on the
-simulator with the full stack).
+readers), `botlab_cases` (the course's A* test cases). Exploration on the simulator is an
+experiment (`mbot_lab.experiments.exploration`); its ideal-lidar stand-in for tests is
+`mbot_lab.sim.reveal_world`.
 """

@@ -4,7 +4,7 @@ import pytest
 from mbot_lab.control.calibration import (Calibration, LinearFit, fit_calibration, fit_line,
                                           load_calibration, save_calibration)
 from mbot_lab.errors import ConfigError
-from mbot_lab.sim.experiments import calibration_sweep
+from mbot_lab.experiments.calibration import calibration_sweep
 from mbot_lab.sim.motors import MotorPair
 
 

@@ -12,7 +12,7 @@ from mbot_lab.control.pid import PIDGains
 from mbot_lab.control.wheel_speed import WheelSpeedController
 from mbot_lab.geometry import Pose2D, wrap_angle
 from mbot_lab.messages import CONTROLLER_PATH, MBOT_MOTOR_COMMAND, ODOMETRY, RobotPath
-from mbot_lab.sim.experiments import body_step_test, step_metrics, wheel_step_test
+from mbot_lab.experiments.step_test import body_step_test, step_metrics, wheel_step_test
 
 
 def test_wheel_speed_feedforward_and_zero_setpoint():

@@ -145,7 +145,7 @@ def test_octile_heuristic_is_exact_on_a_free_grid():
 def test_plan_cells_is_optimal_on_rooms_and_rectangles_with_inflated_walls():
     from scipy import ndimage
 
-    from mbot_lab.planning.reveal_world import room_world
+    from mbot_lab.sim.reveal_world import room_world
 
     rng = np.random.default_rng(11)
     for trial in range(30):

@@ -7,7 +7,7 @@ from mbot_lab.geometry import Pose2D
 from mbot_lab.messages import CONTROLLER_PATH, EXPLORATION_STATUS, RobotPath
 from mbot_lab.planning.exploration import COMPLETED, Explorer
 from mbot_lab.planning.exploration_node import ExplorationNode
-from mbot_lab.planning.reveal_world import RevealWorld, room_world
+from mbot_lab.sim.reveal_world import RevealWorld, room_world
 
 START = Pose2D(0.6, 0.6, 0.0)
 

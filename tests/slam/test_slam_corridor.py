@@ -13,9 +13,12 @@ import numpy as np
 import pytest
 
 from mbot_lab import messages as m
-from mbot_lab.sim.routes import _make_sim, route_path, to_start_frame
+from mbot_lab.bus import Bus
+from mbot_lab.control.motion_node import MotionControllerNode
+from mbot_lab.sim.routes import route_path, to_start_frame
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.slam_node import SlamConfig, SlamNode
+from mbot_lab.sources.sim import SimSource
 from mbot_lab.stack import sim_sensor_params
 
 # from the start room up the west corridor and along the north one (A* on the world, pruned)
@@ -32,7 +35,9 @@ def _aligned_map(world, meters_per_cell=0.05, margin=1.0):
 
 def _drive(seed, sensor, make_map, duration_s=75.0):
     """SLAM position error (m) at every scan, and the true distance driven (m)."""
-    sim, bus, node = _make_sim("large-dungeon", seed, None, None, None, True)
+    sim, bus = SimSource("large-dungeon", seed=seed), Bus()
+    sim.attach(bus)
+    node = MotionControllerNode(bus)
     start = sim.start_pose
     slam = SlamNode(SlamConfig(mode="slam", particles=300, seed=seed, publish_particles=False,
                                start=(start.x, start.y, start.theta), sensor=sensor),

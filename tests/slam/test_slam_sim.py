@@ -13,17 +13,17 @@ import pytest
 from mbot_lab import messages as m
 from mbot_lab.bus import Bus
 from mbot_lab.config import preset
+from mbot_lab.experiments.drive_route import drive_route
 from mbot_lab.metrics import interpolate_trajectory, score_trajectory
 from mbot_lab.slam.slam_node import SlamConfig, SlamNode
 from mbot_lab.sources.replay import ReplaySource
 
-routes = pytest.importorskip("mbot_lab.sim.routes")
 
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     path = tmp_path_factory.mktemp("sim") / "obstacles_120s.log"
-    result = routes.drive_route("obstacles", seed=0, duration_s=120.0, record=path)
+    result = drive_route("obstacles", seed=0, duration_s=120.0, record=path)
     assert result["sim_time_s"] == pytest.approx(120.0) and result["distance_m"] > 10
     return ReplaySource(path)
 

@@ -3,8 +3,11 @@
 import pytest
 
 from mbot_lab.cli import main
+from mbot_lab.errors import MbotLabError
 from mbot_lab.logs.info import summarize
-from mbot_lab.sim.routes import drive_route, drive_square, route_path
+from mbot_lab.experiments.drive_route import drive_route
+from mbot_lab.experiments.drive_square import drive_square
+from mbot_lab.sim.routes import route_path
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -108,3 +111,13 @@ def test_drive_square_gyrodometry_and_calibration_reach_the_simulated_pico(tmp_p
     assert calibrated["calibration"] == str(cal)
     assert calibrated["final_error"] != nominal["final_error"]
     assert calibrated["odometry_drift_m"] != nominal["odometry_drift_m"]
+
+
+def test_a_world_without_a_route_stands_still_or_is_refused(capsys):
+    still = drive_route("maze", seed=0, duration_s=2.0, still=True, lidar=False)
+    assert still["drive"] == "still" and still["laps"] == 0 and still["waypoint"] is None
+    assert still["distance_m"] < 1e-3 and "MBOT_MOTOR_COMMAND" not in still["messages"]
+    with pytest.raises(MbotLabError, match="'maze' has no route to drive"):
+        drive_route("maze", seed=0, duration_s=2.0, lidar=False)
+    assert main(["sim", "--world", "maze", "--drive", "route", "--duration", "1"]) == 2
+    assert "no route to drive (use --drive still)" in capsys.readouterr().err

@@ -2,7 +2,7 @@
 comes home — the course's rule (≥ 95 % mapped, back within 0.05 m). One seeded run (≈ 35 s);
 more seeds and large-dungeon are in `mbot-lab bench exploration`."""
 
-from mbot_lab.planning.explore_sim import run_exploration
+from mbot_lab.experiments.exploration import run_exploration
 
 
 def test_small_dungeon_is_explored_and_the_robot_returns_home():

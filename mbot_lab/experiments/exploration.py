@@ -21,8 +21,10 @@ import time
 
 import numpy as np
 
-from mbot_lab.bus import Bus
+from mbot_lab.components import REFERENCE
+from mbot_lab.experiments._sim import open_sim
 from mbot_lab.sim.routes import TravelMeter
+from mbot_lab.stack import Stack, sim_sensor_params
 
 __all__ = ["run_exploration"]
 
@@ -31,14 +33,8 @@ def run_exploration(world: str = "small-dungeon", seed: int = 0, time_limit_s: f
                     registry=None, particles: int = 300, mode: str = "slam",
                     meters_per_cell: float = 0.05, progress=None) -> dict:
     """Run one exploration; `progress(summary)` is called about every simulated 30 s."""
-    from mbot_lab.components import REFERENCE
-    from mbot_lab.sources.sim import SimSource
-    from mbot_lab.stack import Stack, sim_sensor_params
-
     registry = registry or REFERENCE
-    sim = SimSource(world, seed=seed, registry=registry)
-    bus = Bus()
-    sim.attach(bus)
+    sim, bus = open_sim(world, seed=seed, registry=registry)
     start = sim.start_pose
     stack = Stack(bus, sim.robot, registry, mode=mode, particles=particles, seed=seed,
                   start=(start.x, start.y, start.theta), grid=sim.world.unknown_map(meters_per_cell),

@@ -1,5 +1,5 @@
-"""The controller experiments of the report, run on the simulator: the duty sweep that calibrates
-the motors, and the wheel-speed and body-velocity step responses (report II.A.1).
+"""The controllers' step responses on the simulator (report II.A.1): both wheel-speed setpoints,
+and the report's body-velocity sequences, each stepped from rest.
 
 The step responses are sampled at the physics rate from the simulated motors and body (the truth),
 and at the Pico's rate from the encoders (what the controller sees); the metrics use the truth:
@@ -16,12 +16,10 @@ import math
 
 import numpy as np
 
-from mbot_lab.bus import Bus
-from mbot_lab.messages import (MBOT_MOTOR_COMMAND, MBOT_MOTOR_PWM_CMD, MBOT_MOTOR_VEL_CMD,
-                               MotorCommand, WheelDuty, WheelSpeeds)
+from mbot_lab.experiments._sim import hold, open_sim
+from mbot_lab.messages import MBOT_MOTOR_COMMAND, MBOT_MOTOR_VEL_CMD, MotorCommand, WheelSpeeds
 
-__all__ = ["BODY_SEQUENCE", "step_metrics", "calibration_sweep", "wheel_step_test",
-           "body_step_test"]
+__all__ = ["BODY_SEQUENCE", "step_metrics", "wheel_step_test", "body_step_test"]
 
 BODY_SEQUENCE = (
     ("forward", 0.25, 2.0), ("forward", 0.5, 2.0), ("forward", 1.0, 1.0),
@@ -57,67 +55,6 @@ def step_metrics(t, y, setpoint: float, band: float = 0.05, tail_s: float = 0.5)
     }
 
 
-def _sim(world, seed, robot, registry, noise, calibration):
-    from mbot_lab.sources.sim import SimSource
-
-    sim = SimSource(world, seed=seed, robot=robot, registry=registry, noise=noise, lidar=False,
-                    calibration=calibration)
-    bus = Bus()
-    sim.attach(bus)
-    return sim, bus
-
-
-def _hold(sim, bus, channel, message_for, seconds, on_step=None):
-    """Re-send a command at the Pico's rate (the watchdog) for `seconds`, calling on_step."""
-    end = sim.utime + int(round(seconds * 1e6))
-    next_send = sim.utime
-    while sim.utime < end:
-        if sim.utime >= next_send:
-            bus.publish(channel, message_for(sim.utime))
-            next_send += sim.pico.period_us
-        sim.step()
-        if on_step is not None:
-            on_step()
-
-
-def calibration_sweep(world="square", seed: int = 0, *, robot=None, registry=None, noise=None,
-                      duty_step: float = 0.05, hold_s: float = 0.8) -> dict:
-    """Sweep the duty from −1 to 1 and measure each wheel's steady speed from the encoders.
-
-    The wheels are driven in opposite directions so the robot spins in place. Each duty is held
-    `hold_s`; the speed is the tick change over the second half of the hold (eqs. 1–2 / Δt).
-
-    Returns duties, left_speeds, right_speeds [m/s] (arrays), the fitted Calibration
-    (`control.calibration.fit_calibration` from the registry) and max/min wheel speeds.
-    """
-    sim, bus = _sim(world, seed, robot, registry, noise, None)
-    calibration = sim.registry.load("control.calibration")
-    distances = sim.registry.load("odometry.odometry").wheel_distances
-    n = int(round(1.0 / duty_step))
-    duties = np.concatenate([-np.arange(n, 0, -1), np.arange(1, n + 1)]) * duty_step
-    left_speeds, right_speeds = [], []
-    for duty in duties:
-        message = lambda utime, d=float(duty): WheelDuty(utime, d, -d)
-        _hold(sim, bus, MBOT_MOTOR_PWM_CMD, message, hold_s / 2)
-        ticks0, t0 = sim.encoders.read(), sim.utime
-        _hold(sim, bus, MBOT_MOTOR_PWM_CMD, message, hold_s / 2)
-        ticks1, t1 = sim.encoders.read(), sim.utime
-        ds_left, ds_right = distances(ticks1[0] - ticks0[0], ticks1[1] - ticks0[1], sim.robot)
-        left_speeds.append(ds_left / ((t1 - t0) * 1e-6))
-        right_speeds.append(ds_right / ((t1 - t0) * 1e-6))
-    bus.publish(MBOT_MOTOR_PWM_CMD, WheelDuty(sim.utime, 0.0, 0.0))
-    # The right wheel ran at −d while the left ran at d; the duty list is symmetric, so the
-    # right wheel's speed at duties[i] was measured at step n − 1 − i.
-    left, right = np.asarray(left_speeds), np.asarray(right_speeds)[::-1]
-    fit = calibration.fit_calibration(duties, left, right)
-    speeds = np.abs(np.concatenate([left, right]))
-    moving = speeds[speeds > 1e-3]
-    return {"duties": duties, "left_speeds": left, "right_speeds": right, "calibration": fit,
-            "max_wheel_speed": float(speeds.max()),
-            "min_wheel_speed": float(moving.min()) if moving.size else 0.0,
-            "sim_time_s": sim.utime * 1e-6}
-
-
 def wheel_step_test(setpoint: float = 0.5, duration_s: float = 2.0, world="square", seed: int = 0,
                     *, robot=None, registry=None, noise=None, calibration=None) -> dict:
     """Step both wheel-speed setpoints to `setpoint` [m/s] from rest (MBOT_MOTOR_VEL_CMD).
@@ -125,7 +62,8 @@ def wheel_step_test(setpoint: float = 0.5, duration_s: float = 2.0, world="squar
     Returns metrics per wheel and the time series: t [s], left/right true speed [m/s] at the
     physics rate, and the encoder-measured speeds at the Pico's rate.
     """
-    sim, bus = _sim(world, seed, robot, registry, noise, calibration)
+    sim, bus = open_sim(world, seed=seed, robot=robot, registry=registry, noise=noise, lidar=False,
+                        calibration=calibration)
     r_left, r_right = sim.robot.wheel_radius_left, sim.robot.wheel_radius_right
     series = {"t": [], "left": [], "right": []}
     measured = {"t": [], "left": [], "right": []}
@@ -139,7 +77,7 @@ def wheel_step_test(setpoint: float = 0.5, duration_s: float = 2.0, world="squar
         series["left"].append(sim.motor_left.speed)
         series["right"].append(sim.motor_right.speed)
 
-    _hold(sim, bus, MBOT_MOTOR_VEL_CMD,
+    hold(sim, bus, MBOT_MOTOR_VEL_CMD,
           lambda utime: WheelSpeeds(utime, setpoint / r_left, setpoint / r_right), duration_s, sample)
     return {"setpoint": setpoint, "duration_s": duration_s,
             "left": step_metrics(series["t"], series["left"], setpoint),
@@ -154,11 +92,12 @@ def body_step_test(sequence=BODY_SEQUENCE, world="square", seed: int = 0, *, rob
     Returns a list of segments, each with its metrics (on the true body velocity) and series
     t, v [m/s], w [rad/s] (truth, physics rate).
     """
-    sim, bus = _sim(world, seed, robot, registry, noise, calibration)
+    sim, bus = open_sim(world, seed=seed, robot=robot, registry=registry, noise=noise, lidar=False,
+                        calibration=calibration)
     segments = []
     for axis, setpoint, duration in sequence:
         sim.set_pose(sim.start_pose)
-        _hold(sim, bus, MBOT_MOTOR_COMMAND, lambda utime: MotorCommand(utime, 0.0, 0.0), rest_s)
+        hold(sim, bus, MBOT_MOTOR_COMMAND, lambda utime: MotorCommand(utime, 0.0, 0.0), rest_s)
         series = {"t": [], "v": [], "w": []}
         t_start = sim.utime
 
@@ -169,7 +108,7 @@ def body_step_test(sequence=BODY_SEQUENCE, world="square", seed: int = 0, *, rob
             series["w"].append(w)
 
         v_cmd, w_cmd = (setpoint, 0.0) if axis == "forward" else (0.0, setpoint)
-        _hold(sim, bus, MBOT_MOTOR_COMMAND, lambda utime: MotorCommand(utime, v_cmd, w_cmd),
+        hold(sim, bus, MBOT_MOTOR_COMMAND, lambda utime: MotorCommand(utime, v_cmd, w_cmd),
               duration, sample)
         response = series["v"] if axis == "forward" else series["w"]
         segments.append({"axis": axis, "duration_s": duration,
