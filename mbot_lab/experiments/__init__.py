@@ -11,4 +11,5 @@ student's components or the reference) and returns plain data: numbers, arrays, 
 - `exploration.run_exploration`: exploration on the simulator, explored fraction and return error.
 - `plan_test.run_tests`: the BotLab A* test (Tables VI, VII).
 - `replay.replay_log`: a course or simulator log replayed and scored (Table V).
+- `filter_timing.UpdateTiming`: the particle filter's update time per particle count (Table IV).
 """
