@@ -48,7 +48,7 @@ class LidarConfig:
     """
 
     model: str = "rplidar-a1"
-    rate_hz: float = ranged(5.5, min=1.0, max=20.0)       # [Hz] revolutions per second
+    rate_hz: float = ranged(5.5, min=1.0, max=100.0)      # [Hz] revolutions (scans) per second
     beams: int = ranged(360, int, min=1, max=100_000)     # beams per revolution (~1°)
     min_range: float = ranged(0.15, min=0.0)              # [m]
     max_range: float = ranged(12.0, **POSITIVE)           # [m]
@@ -56,6 +56,12 @@ class LidarConfig:
     dropout: float = ranged(0.01, min=0.0, max=1.0)       # probability that a beam returns nothing
     angle_sign: int = ranged(1, int, **SIGN)
     latency_s: float = ranged(0.0, min=0.0, max=10.0)     # [s] from the end of a revolution to the stamp
+    usable_range: float = ranged(0.0, min=0.0)            # [m] longer beams clear free space to here, no hit (0: max_range)
+
+    @property
+    def clear_range(self) -> float:
+        """[m] how far a no-return (or too long) beam clears free space."""
+        return self.usable_range if 0.0 < self.usable_range < self.max_range else self.max_range
 
 
 @dataclass(frozen=True)
@@ -104,6 +110,13 @@ PRESETS: dict[str, RobotConfig] = {
         encoder_cpr=48, gear_ratio=34.0, max_wheel_speed=0.8, control_rate_hz=20.0,
         lidar=LidarConfig(model="scanse-sweep", rate_hz=4.9, beams=209, min_range=0.1,
                           max_range=8.19, angle_sign=-1, latency_s=0.1),
+    ),
+    # The Radish / Freiburg CARMEN datasets (`mbot-lab import carmen`): a Pioneer-class robot with a
+    # SICK LMS, 180° from right to left, key-frame scans; SLAM with the scan-matching proposal.
+    "radish-sick": RobotConfig(
+        name="radish-sick", wheelbase=0.4, robot_radius=0.25, max_wheel_speed=1.0,
+        lidar=LidarConfig(model="sick-lms", rate_hz=75.0, beams=180, min_range=0.0, max_range=80.0,
+                          range_noise_std=0.01, dropout=0.0, angle_sign=1, usable_range=30.0),
     ),
 }
 
@@ -154,6 +167,18 @@ def read_toml(path: str | Path, what: str, missing: str = "") -> dict:
         raise ConfigError(f"{path}: no such {what}{missing}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+
+
+def robot_from_description(description) -> RobotConfig:
+    """The robot of a log's SENSOR_DESCRIPTION message: its preset (mbot-classic when unknown) with
+    the lidar's range limits, rate and angle convention as recorded."""
+    base = PRESETS.get(description.preset, PRESETS[DEFAULT_PRESET])
+    lidar = dataclasses.replace(
+        base.lidar, model=description.lidar_model or base.lidar.model,
+        min_range=float(description.min_range), max_range=float(description.max_range),
+        rate_hz=float(description.rate_hz) if description.rate_hz > 0 else base.lidar.rate_hz,
+        angle_sign=1 if description.angle_sign >= 0 else -1)
+    return dataclasses.replace(base, lidar=lidar)
 
 
 def load_robot_config(path: str | Path | None = None, *, preset_name: str | None = None) -> RobotConfig:

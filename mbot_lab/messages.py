@@ -27,6 +27,7 @@ SLAM_PARTICLES = "SLAM_PARTICLES"
 CONTROLLER_PATH = "CONTROLLER_PATH"
 TRUE_POSE = "TRUE_POSE"
 EXPLORATION_STATUS = "EXPLORATION_STATUS"  # mbot-lab's own: ExplorationStatus, for the UI
+SENSOR_DESCRIPTION = "SENSOR_DESCRIPTION"  # mbot-lab's own: the lidar of an imported log
 # Channels of the MBot Classic firmware (F23+) that have no BotLab-era name.
 MBOT_ODOMETRY = "MBOT_ODOMETRY"
 MBOT_VEL = "MBOT_VEL"

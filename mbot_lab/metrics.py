@@ -14,6 +14,16 @@ the truth's — closed-form 2-D Umeyama/Kabsch without scale,
 
 — and keeps the τ with the smallest aligned position RMSE; θ is rotated by the same angle.
 
+Relative pose error (the standard for the SLAM datasets: Kümmerle et al. 2009, KITTI; evo's
+``RPE`` with pairs from the reference and all pairs): for every pose i, the pose j whose distance
+travelled along the *truth* from i is closest to the segment length d (within ±10 %),
+
+    E_ij = (Q_i⁻¹ Q_j)⁻¹ (P_i⁻¹ P_j)        (Q truth, P estimate, SE(2))
+
+and the translational error |t(E_ij)| [m] and rotational error |θ(E_ij)| [rad] of the segment. It
+needs no alignment (it is invariant to a rigid transform of either trajectory) and does not grow
+with the length of the run, so it is the fair figure when the reference is itself a SLAM result.
+
 Maps: occupied-cell precision (produced occupied cells within `tolerance` cells of a true
 occupied cell) and recall (true occupied cells within `tolerance` of a produced one), Chebyshev
 neighbourhoods; free-space agreement over the cells both maps know.
@@ -29,8 +39,8 @@ from scipy.ndimage import binary_dilation
 from mbot_lab.geometry import wrap_angle
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
-__all__ = ["Rmse", "TrajectoryScore", "MapScore", "interpolate_trajectory", "rmse",
-           "align_se2", "score_trajectory", "compare_maps"]
+__all__ = ["Rmse", "TrajectoryScore", "MapScore", "RelativeError", "interpolate_trajectory", "rmse",
+           "align_se2", "score_trajectory", "relative_pose_error", "compare_maps", "to_tum"]
 
 
 @dataclass(frozen=True)
@@ -157,6 +167,80 @@ def score_trajectory(estimate: np.ndarray, truth: np.ndarray, *, max_offset_s: f
                 best = (offset, result)
     offset, (aligned, transform) = best
     return TrajectoryScore(raw, aligned, float(offset), transform, int(inside.sum()))
+
+
+@dataclass(frozen=True)
+class RelativeError:
+    """The relative pose error over segments of `distance` [m] of truth travel: pairs scored,
+    translation RMSE and mean [m], the mean as a share of the distance [%], rotation RMSE and
+    mean [rad]."""
+
+    distance: float
+    pairs: int
+    translation_rmse: float
+    translation_mean: float
+    translation_percent: float
+    rotation_rmse: float
+    rotation_mean: float
+
+    def as_dict(self) -> dict:
+        return dict(vars(self))
+
+
+def _between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(K, 3) poses b in the frames of poses a (a⁻¹ ⊕ b), row by row."""
+    c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
+    dx, dy = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+    return np.column_stack((c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[:, 2] - a[:, 2])))
+
+
+def segment_pairs(positions: np.ndarray, distance: float, tolerance: float = 0.1) -> np.ndarray:
+    """(P, 2) index pairs (i, j > i): j's travelled distance from i closest to `distance`, kept
+    when within ±tolerance · distance (evo's all-pairs rule)."""
+    travelled = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(positions[:, :2], axis=0).T))))
+    pairs = []
+    for i in range(travelled.size - 1):
+        ahead = travelled[i + 1:] - travelled[i]
+        k = int(np.argmin(np.abs(ahead - distance)))
+        if abs(ahead[k] - distance) <= tolerance * distance:
+            pairs.append((i, i + 1 + k))
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+
+
+def relative_pose_error(estimate: np.ndarray, truth: np.ndarray, distances=(1.0, 5.0, 10.0), *,
+                        time_offset_s: float = 0.0) -> list[RelativeError]:
+    """The relative pose error of an estimate (K, 4) against a truth (M, 4) over each segment
+    length in `distances` (module docstring); the truth is read at the estimate's times + τ.
+    Lengths with no pair (a run shorter than them) are left out."""
+    estimate = np.asarray(estimate, dtype=float).reshape(-1, 4)
+    truth = np.asarray(truth, dtype=float).reshape(-1, 4)
+    if estimate.shape[0] < 2 or truth.shape[0] < 2:
+        return []
+    reference, inside = interpolate_trajectory(truth, estimate[:, 0] + time_offset_s * 1e6)
+    est = estimate[inside, 1:4]
+    out = []
+    for distance in distances:
+        pairs = segment_pairs(reference, float(distance))
+        if pairs.shape[0] == 0:
+            continue
+        i, j = pairs[:, 0], pairs[:, 1]
+        error = _between(_between(reference[i], reference[j]), _between(est[i], est[j]))
+        trans = np.hypot(error[:, 0], error[:, 1])
+        rot = np.abs(error[:, 2])
+        out.append(RelativeError(float(distance), int(pairs.shape[0]), float(np.sqrt(np.mean(trans ** 2))),
+                                 float(trans.mean()), float(100.0 * trans.mean() / distance),
+                                 float(np.sqrt(np.mean(rot ** 2))), float(rot.mean())))
+    return out
+
+
+def to_tum(trajectory: np.ndarray) -> str:
+    """A (K, 4) [utime, x, y, θ] trajectory in the TUM format evo reads: one line per pose,
+    ``timestamp[s] x y z qx qy qz qw`` (z = 0, the heading as a rotation about z)."""
+    rows = np.asarray(trajectory, dtype=float).reshape(-1, 4)
+    half = rows[:, 3] / 2.0
+    return "".join(f"{u / 1e6:.6f} {x:.6f} {y:.6f} 0 0 0 {qz:.9f} {qw:.9f}\n"
+                   for u, x, y, qz, qw in zip(rows[:, 0], rows[:, 1], rows[:, 2],
+                                               np.sin(half), np.cos(half)))
 
 
 def _on_grid(produced: OccupancyGrid, truth: OccupancyGrid) -> np.ndarray:

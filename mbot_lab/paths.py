@@ -14,3 +14,7 @@ LOGS = TEST_DATA / "logs"
 DRIVE_SQUARE_LOG = LOGS / "sweep_drive_square_10mx10m_5cm.log"
 #: The W18 staff log in which the robot stands still in the convex arena.
 CONVEX_LOG = LOGS / "sweep_convex_10mx10m_5cm.log"
+#: The classic 2-D lidar SLAM datasets (Radish / Freiburg "corrected" CARMEN logs), by name.
+CARMEN = TEST_DATA / "carmen"
+DATASETS = {"intel": CARMEN / "intel-corrected.log.gz",
+            "freiburg-101": CARMEN / "freiburg-101-corrected.log.gz"}

@@ -93,6 +93,16 @@ def detect_preset(source: ReplaySource) -> str | None:
     return None
 
 
+def recorded_robot(source: ReplaySource):
+    """The robot of the log's SENSOR_DESCRIPTION message (an imported log), else None."""
+    from mbot_lab.config import robot_from_description
+
+    for _, channel, message in source.events:
+        if channel == m.SENSOR_DESCRIPTION:
+            return robot_from_description(message)
+    return None
+
+
 def _start(text: str, source: ReplaySource | None = None, truth_channel: str = m.TRUE_POSE):
     if text.strip().lower() == "uniform":
         return "uniform"
@@ -133,6 +143,9 @@ def run(args: argparse.Namespace) -> int:
     if preset_name is None and args.robot_config is None:
         preset_name = detect_preset(source)
     robot = load_robot_config(args.robot_config, preset_name=preset_name)
+    description = recorded_robot(source)
+    if description is not None and args.preset is None and args.robot_config is None:
+        robot = description  # an imported log says what recorded it
     registry = registry_from_args(args)
     channels = {ch for _, ch, _ in source.events}
     if m.LIDAR not in channels:

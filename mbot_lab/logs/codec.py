@@ -25,7 +25,7 @@ import numpy as np
 
 from mbot_lab import messages as m
 from mbot_lab.geometry import Pose2D
-from mbot_lab.lcmtypes import botlab, mbot_lcm_msgs
+from mbot_lab.lcmtypes import botlab, mbot_lab_msgs, mbot_lcm_msgs
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
 # Channel -> the LCM types it may carry, the first being the one written.
@@ -49,6 +49,7 @@ CHANNEL_TYPES: dict[str, tuple[type, ...]] = {
     m.MBOT_MOTOR_PWM_CMD: (mbot_lcm_msgs.mbot_motor_pwm_t,),
     m.MBOT_MOTOR_VEL: (mbot_lcm_msgs.mbot_motor_vel_t,),
     m.MBOT_MOTOR_VEL_CMD: (mbot_lcm_msgs.mbot_motor_vel_t,),
+    m.SENSOR_DESCRIPTION: (mbot_lab_msgs.sensor_description_t,),
 }
 
 _BY_FINGERPRINT = {t._get_packed_fingerprint(): t
@@ -198,7 +199,9 @@ def from_lcm(raw: Any, *, gyro_units: str = "deg/s") -> Any:
     if kind is botlab.robot_path_t:
         poses = np.array([[p.x, p.y, p.theta] for p in raw.path], dtype=float).reshape(-1, 3)
         return m.RobotPath(raw.utime, _finite(kind, "pose", poses))
-    return raw  # types the stack has no message for (message_received_t) stay as LCM objects
+    # types the stack has no message for (message_received_t, sensor_description_t) stay as LCM
+    # objects
+    return raw
 
 
 def _finite(kind: type, what: str, values: np.ndarray) -> np.ndarray:
@@ -276,6 +279,8 @@ def to_lcm(message: Any, lcm_type: type, *, gyro_units: str = "deg/s") -> Any:
         raw.utime = int(message.utime)
         raw.path = [_pose_xyt(p, message.utime) for p in message.poses]
         raw.path_length = len(raw.path)
+    elif lcm_type is type(message):
+        raw = message  # already the LCM object (sensor_description_t)
     else:
         raise TypeError(f"cannot encode {type(message).__name__} as {lcm_type.__name__}")
     return raw

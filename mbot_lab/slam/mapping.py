@@ -77,13 +77,15 @@ def update_map(grid: OccupancyGrid, beams: MovingScan, params: MappingParams = M
     ex, ey = grid.world_to_cell(beams.endpoints[:, 0], beams.endpoints[:, 1])
     _, cx, cy = bresenham_rays(ox, oy, ex, ey)
     h, w = grid.height, grid.width
-    size = h * w
     inside = (cx >= 0) & (cx < w) & (cy >= 0) & (cy < h)
-    delta = -int(params.miss) * np.bincount(cy[inside] * w + cx[inside], minlength=size)
     hx, hy = ex[beams.hit], ey[beams.hit]
-    inside = (hx >= 0) & (hx < w) & (hy >= 0) & (hy < h)
-    delta += int(params.hit) * np.bincount(hy[inside] * w + hx[inside], minlength=size)
-    touched = np.flatnonzero(delta)
+    hit_inside = (hx >= 0) & (hx < w) & (hy >= 0) & (hy < h)
+    cells = np.concatenate((cy[inside] * w + cx[inside], hy[hit_inside] * w + hx[hit_inside]))
+    change = np.concatenate((np.full(int(inside.sum()), -int(params.miss), dtype=np.int64),
+                             np.full(int(hit_inside.sum()), int(params.hit), dtype=np.int64)))
+    # sum the updates per touched cell (only those: a large map is mostly untouched by one scan)
+    touched, which = np.unique(cells, return_inverse=True)
+    delta = np.bincount(which, weights=change, minlength=touched.size).astype(np.int64)
     flat = grid.cells.reshape(-1)
-    flat[touched] = np.clip(flat[touched].astype(np.int64) + delta[touched],
+    flat[touched] = np.clip(flat[touched].astype(np.int64) + delta,
                             -LOG_ODDS_CLAMP, LOG_ODDS_CLAMP).astype(np.int8)

@@ -59,6 +59,53 @@ class OccupancyGrid:
             origin = (-width * meters_per_cell / 2.0, -height * meters_per_cell / 2.0)
         return cls(np.zeros((height, width), dtype=np.int8), origin[0], origin[1], meters_per_cell)
 
+    def grow_to_fit(self, x_min: float, x_max: float, y_min: float, y_max: float,
+                    chunk_m: float = 10.0) -> bool:
+        """Extend the grid in place (unknown cells, whole chunks of `chunk_m`) so that it covers
+        the box [x_min, x_max] × [y_min, y_max]; the cell lattice and every known cell stay where
+        they are. True when the grid grew."""
+        res = self.meters_per_cell
+        chunk = max(1, int(round(chunk_m / res)))
+        x0, y0 = self.world_to_cell(x_min, y_min)
+        x1, y1 = self.world_to_cell(x_max, y_max)
+        left = -(-max(0, -x0) // chunk) * chunk
+        right = -(-max(0, x1 - self.width + 1) // chunk) * chunk
+        bottom = -(-max(0, -y0) // chunk) * chunk
+        top = -(-max(0, y1 - self.height + 1) // chunk) * chunk
+        if not (left or right or bottom or top):
+            return False
+        self.cells = np.pad(self.cells, ((bottom, top), (left, right)))
+        self.origin_x -= left * res
+        self.origin_y -= bottom * res
+        return True
+
+    def window(self, x: float, y: float, radius: float) -> "OccupancyGrid":
+        """The part of the grid within `radius` [m] of (x, y) (a square, clipped to the grid),
+        sharing its cells; the whole grid when it fits inside."""
+        (c0, r0), (c1, r1) = self.world_to_cell(x - radius, y - radius), \
+            self.world_to_cell(x + radius, y + radius)
+        c0, r0 = max(c0, 0), max(r0, 0)
+        c1, r1 = min(c1 + 1, self.width), min(r1 + 1, self.height)
+        if (c0, r0, c1, r1) == (0, 0, self.width, self.height) or c1 <= c0 or r1 <= r0:
+            return self
+        res = self.meters_per_cell
+        return OccupancyGrid(self.cells[r0:r1, c0:c1], self.origin_x + c0 * res,
+                             self.origin_y + r0 * res, res, self.utime)
+
+    def coarsened(self, factor: int) -> "OccupancyGrid":
+        """The grid at `factor` × the cell size, each coarse cell the largest log-odds of its
+        factor × factor cells (an obstacle anywhere in it stays an obstacle); edges padded unknown."""
+        if factor <= 1:
+            return self
+        h, w = -(-self.height // factor) * factor, -(-self.width // factor) * factor
+        cells = np.pad(self.cells, ((0, h - self.height), (0, w - self.width)))
+        blocks = cells[::factor, ::factor].copy()
+        for dy in range(factor):  # strided maxima: much faster than a reduction over block axes
+            for dx in range(factor):
+                np.maximum(blocks, cells[dy::factor, dx::factor], out=blocks)
+        return OccupancyGrid(blocks, self.origin_x, self.origin_y, self.meters_per_cell * factor,
+                             self.utime)
+
     def copy(self) -> "OccupancyGrid":
         return OccupancyGrid(self.cells.copy(), self.origin_x, self.origin_y, self.meters_per_cell,
                              self.utime)

@@ -93,3 +93,32 @@ def test_a_bad_header_is_refused_before_the_grid_is_allocated(tmp_path, header, 
                              "--goal", "0.05", "0"], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2
     assert result.stderr == f"mbot-lab: {path}: {message}\n"
+
+
+def test_grow_to_fit_keeps_every_known_cell_where_it_was():
+    grid = OccupancyGrid.empty(2.0, 2.0, 0.1)
+    grid.cells[3, 4] = 50
+    world = grid.cell_to_world(4, 3)
+    assert not grid.grow_to_fit(-0.5, 0.5, -0.5, 0.5)  # already inside
+    assert grid.grow_to_fit(-0.5, 3.2, -2.5, 0.5, chunk_m=1.0)
+    assert grid.extent[0] == pytest.approx(-1.0) and grid.extent[1] >= 3.2
+    assert grid.extent[2] <= -2.5 and grid.width % 10 == 0 and grid.height % 10 == 0
+    cx, cy = grid.world_to_cell(*world)
+    assert grid.cells[cy, cx] == 50 and int(np.count_nonzero(grid.cells)) == 1
+
+
+def test_window_shares_cells_and_coarsened_keeps_obstacles():
+    grid = OccupancyGrid.empty(4.0, 4.0, 0.05)
+    grid.cells[:] = -20
+    cx, cy = grid.world_to_cell(0.52, -0.31)
+    grid.cells[cy, cx] = 30
+    window = grid.window(0.5, -0.3, 0.5)
+    assert 20 <= window.width <= 22 and 20 <= window.height <= 22  # floating-point cell edges
+    assert window.logodds(*window.world_to_cell(0.52, -0.31)) == 30
+    window.cells[0, 0] = 7  # a view, not a copy
+    assert grid.cells.max() == 30 and 7 in grid.cells
+    assert grid.window(0.0, 0.0, 100.0) is grid
+    coarse = grid.coarsened(2)
+    assert coarse.meters_per_cell == pytest.approx(0.1) and coarse.width == 40
+    assert coarse.logodds(*coarse.world_to_cell(0.52, -0.31)) == 30
+    assert sorted(coarse.cells[coarse.cells > 0].tolist()) == [7, 30] and coarse.cells.min() == -20

@@ -1,0 +1,205 @@
+"""A correlative scan matcher (Olson 2009, "Real-time correlative scan matching"), vectorised.
+
+Given a scan's beam endpoints in the robot frame, q_j = (u_j, v_j), a map and a guess pose
+(x₀, y₀, θ₀), it searches a window of poses around the guess for the one whose endpoints land
+best on the map's obstacles:
+
+    S(x, y, θ) = Σ_j L(x + cos θ · u_j − sin θ · v_j,  y + sin θ · u_j + cos θ · v_j)
+
+where L is a lookup table over the map's cells — here the likelihood field of
+`mbot_lab.slam.sensor_model` (log(z_hit · exp(−d²/2σ²) + z_rand), d the distance to the nearest
+obstacle), with a σ wide enough that the guess lies in the basin of the true pose.
+
+The search is exhaustive, as in Olson's brute-force matcher and in Karto / slam_toolbox:
+
+1. coarse: every heading θ₀ + k·Δθ within ±angular_window, and for each every translation on the
+   map's cell lattice within ±linear_window. The endpoints are rotated once per heading and
+   rounded to cells, so a translation is an integer shift of cell indices: one (A, T, M) gather.
+2. fine: around the best coarse pose, sub-cell translations and finer headings, read bilinearly.
+
+The result carries Olson's covariance estimate (the score-weighted spread of the fine window,
+eq. 8–10 there, with p ∝ exp(S − S_max)), a measure of how sharp the match is. `SlamNode` uses the
+match as the particle filter's proposal (scan-matched odometry), with the particle filter's own
+action model and sensor model around it, so any student filter still plugs in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mbot_lab.geometry import wrap_angle
+from mbot_lab.slam import sensor_model
+from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+__all__ = ["MatcherParams", "Match", "ScanMatcher", "match_scan"]
+
+
+@dataclass(frozen=True)
+class MatcherParams:
+    """linear_window [m] / angular_window [rad]: half-widths of the search around the guess;
+    angular_step [rad] of the coarse search; fine_steps: subdivisions of a coarse step in the fine
+    search; sigma, max_distance [m]: the lookup table's likelihood field; max_points: endpoints
+    used (evenly subsampled); min_points: fewer endpoints and the guess is returned unmatched."""
+
+    linear_window: float = 0.4
+    angular_window: float = 0.35
+    angular_step: float = 0.0087  # 0.5°
+    fine_steps: int = 5
+    sigma: float = 0.1
+    max_distance: float = 0.6
+    max_points: int = 180
+    min_points: int = 20
+
+
+@dataclass(frozen=True)
+class Match:
+    """pose (3,) best pose; score: mean per-endpoint table value there; covariance (3, 3);
+    matched: False when the scan had too few endpoints (pose = the guess)."""
+
+    pose: np.ndarray
+    score: float
+    covariance: np.ndarray
+    matched: bool
+
+
+def _table(grid: OccupancyGrid, params: MatcherParams) -> sensor_model.ScoreField:
+    field_params = sensor_model.SensorParams(model="likelihood_field", sigma=params.sigma,
+                                             max_distance=params.max_distance)
+    return sensor_model.build_field(grid, field_params)
+
+
+class ScanMatcher:
+    """The lookup table of one map, rebuilt when the map changes (`update`), and `match`."""
+
+    def __init__(self, params: MatcherParams = MatcherParams()):
+        self.params = params
+        self.field: sensor_model.ScoreField | None = None
+
+    def update(self, grid: OccupancyGrid) -> None:
+        self.field = _table(grid, self.params)
+
+    def match(self, local_endpoints: np.ndarray, guess) -> Match:
+        return match_scan(self.field, local_endpoints, guess, self.params)
+
+
+def _subsample(points: np.ndarray, k: int) -> np.ndarray:
+    if points.shape[0] <= k:
+        return points
+    return points[np.linspace(0, points.shape[0] - 1, k).round().astype(int)]
+
+
+def match_scan(field: sensor_model.ScoreField, local_endpoints: np.ndarray, guess,
+               params: MatcherParams = MatcherParams()) -> Match:
+    """The best pose for `local_endpoints` (M, 2) on `field` near `guess` (3,) (module docstring)."""
+    guess = np.asarray(guess, dtype=float)
+    points = _subsample(np.asarray(local_endpoints, dtype=float).reshape(-1, 2), params.max_points)
+    if field is None or points.shape[0] < params.min_points:
+        return Match(guess.copy(), float("nan"), np.diag([1.0, 1.0, 1.0]), False)
+    res = field.meters_per_cell
+    table = field.table.reshape(-1)
+    width = field.width + 2
+
+    # 1. coarse: headings × integer cell shifts
+    reach = int(np.ceil(params.linear_window / res))
+    shifts = np.arange(-reach, reach + 1)
+    headings = guess[2] + np.arange(-params.angular_window, params.angular_window + 1e-12,
+                                    params.angular_step)
+    cells = _cells(points, guess[:2], headings, field)                     # (A, M, 2) float
+    # endpoints clamped `reach` cells inside the table, so that every shift stays inside it
+    # (an endpoint that far out scores as outside the map anyway)
+    gx = np.clip(np.floor(cells[..., 0]), reach, field.width + 1 - reach).astype(np.int64)
+    gy = np.clip(np.floor(cells[..., 1]), reach, field.height + 1 - reach).astype(np.int64)
+    sx, sy = np.meshgrid(shifts, shifts, indexing="ij")
+    sx, sy = sx.reshape(-1), sy.reshape(-1)                                 # (T,)
+    flat = gy * width + gx                                                  # (A, M)
+    scores = table[flat[:, None, :] + (sy * width + sx)[None, :, None]].sum(axis=2)  # (A, T)
+    a, t = np.unravel_index(int(np.argmax(scores)), scores.shape)
+    coarse = np.array([guess[0] + sx[t] * res, guess[1] + sy[t] * res, headings[a]])
+
+    # 2. fine: sub-cell shifts and headings around the coarse best, read bilinearly
+    n = params.fine_steps
+    offsets = np.linspace(-1.0, 1.0, 2 * n + 1)
+    fine_headings = coarse[2] + offsets * params.angular_step
+    dx, dy = np.meshgrid(offsets * res, offsets * res, indexing="ij")
+    dx, dy = dx.reshape(-1), dy.reshape(-1)
+    cells = _cells(points, coarse[:2], fine_headings, field)               # (A', M, 2)
+    fx = cells[:, None, :, 0] + (dx / res)[None, :, None]
+    fy = cells[:, None, :, 1] + (dy / res)[None, :, None]
+    fine = sensor_model._bilinear(field, fx.astype(np.float32),
+                                  fy.astype(np.float32)).sum(axis=2, dtype=np.float64)  # (A', T')
+    a, t = np.unravel_index(int(np.argmax(fine)), fine.shape)
+    best = np.array([coarse[0] + dx[t], coarse[1] + dy[t], wrap_angle(fine_headings[a])])
+    covariance = _covariance(fine, fine_headings, coarse[0] + dx, coarse[1] + dy, best)
+    return Match(best, float(fine[a, t] / points.shape[0]), covariance, True)
+
+
+def _cells(points: np.ndarray, xy: np.ndarray, headings: np.ndarray,
+           field: sensor_model.ScoreField) -> np.ndarray:
+    """(A, M, 2) endpoints in padded-table cell coordinates, for the robot at `xy` and each heading."""
+    c, s = np.cos(headings)[:, None], np.sin(headings)[:, None]
+    u, v = points[None, :, 0], points[None, :, 1]
+    inv = 1.0 / field.meters_per_cell
+    x = (xy[0] - field.origin_x + c * u - s * v) * inv + 1.0
+    y = (xy[1] - field.origin_y + s * u + c * v) * inv + 1.0
+    return np.stack((x, y), axis=-1)
+
+
+def _covariance(scores: np.ndarray, headings: np.ndarray, xs: np.ndarray, ys: np.ndarray,
+                best: np.ndarray) -> np.ndarray:
+    """Olson's estimate: Σ p_k (x_k − x̄)(x_k − x̄)ᵀ over the fine window, p ∝ exp(S − S_max)."""
+    p = np.exp(scores - scores.max())
+    p /= p.sum()
+    a, t = np.meshgrid(np.arange(headings.shape[0]), np.arange(xs.shape[0]), indexing="ij")
+    samples = np.column_stack((xs[t].reshape(-1), ys[t].reshape(-1),
+                               wrap_angle(headings[a].reshape(-1) - best[2])))
+    w = p.reshape(-1)
+    mean = w @ samples
+    centred = samples - mean
+    return (centred * w[:, None]).T @ centred + np.diag([1e-6, 1e-6, 1e-8])
+
+
+def _between(a, b) -> np.ndarray:
+    """a⁻¹ ⊕ b: pose b (3,) in the frame of pose a (3,)."""
+    c, s = np.cos(a[2]), np.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[2] - a[2])])
+
+
+def _compose(a, d) -> np.ndarray:
+    """a ⊕ d: the motion d (3,) in the frame of pose a (3,) applied to a."""
+    c, s = np.cos(a[2]), np.sin(a[2])
+    return np.array([a[0] + c * d[0] - s * d[1], a[1] + s * d[0] + c * d[1], wrap_angle(a[2] + d[2])])
+
+
+class ScanMatchingProposal:
+    """Scan-matched odometry for the particle filter's action model (the scan-matching proposal).
+
+    At each scan the odometry step δ = o_{k−1}⁻¹ ⊕ o_k, applied to the previous estimate p_{k−1},
+    is the guess; the matcher turns it into the matched pose p*_k, and the filter is handed the
+    matched odometry chain
+
+        m_k = m_{k−1} ⊕ (p_{k−1}⁻¹ ⊕ p*_k),     m_0 = o_0
+
+    in place of (o_{k−1}, o_k): every particle moves by the matched step (the action model's
+    noise, much smaller than odometry's, keeps the cloud around the match) and the sensor model
+    weighs it as usual. GMapping's improved proposal does the same per particle; one match from
+    the estimate is what makes 1000 particles affordable.
+    """
+
+    def __init__(self, params: MatcherParams = MatcherParams()):
+        self.params = params
+        self.chain: np.ndarray | None = None
+        self.last: Match | None = None
+
+    def step(self, prev_odometry, odometry, prev_pose, local_endpoints: np.ndarray,
+             field: sensor_model.ScoreField) -> tuple[np.ndarray, np.ndarray]:
+        """(m_{k−1}, m_k): the odometry pair to hand to `ParticleFilter.update`."""
+        prev_odometry = np.asarray(prev_odometry, dtype=float)
+        if self.chain is None:
+            self.chain = prev_odometry.copy()
+        guess = _compose(prev_pose, _between(prev_odometry, odometry))
+        self.last = match_scan(field, local_endpoints, guess, self.params)
+        previous, self.chain = self.chain, _compose(self.chain, _between(prev_pose, self.last.pose))
+        return previous, self.chain

@@ -1,0 +1,98 @@
+"""The CARMEN importer: the raw odometry rebuilt from re-anchored ODOM lines, the datasets'
+figures, malformed lines reported by number, and the `mbot-lab import` command."""
+
+import gzip
+import math
+
+import numpy as np
+import pytest
+
+from mbot_lab import messages as m
+from mbot_lab.cli import main
+from mbot_lab.errors import LogFormatError
+from mbot_lab.geometry import Pose2D
+from mbot_lab.logs.carmen import beam_angles, read_carmen
+from mbot_lab.paths import DATASETS
+from mbot_lab.sources.replay import load_events
+
+
+def _flaser(ranges, pose, t):
+    x, y, th = pose
+    return (f"FLASER {len(ranges)} {' '.join(map(str, ranges))} {x} {y} {th} {x} {y} {th} "
+            f"{t} host {t}\n")
+
+
+def _odom(pose, t):
+    return f"ODOM {pose[0]} {pose[1]} {pose[2]} 0 0 0 {t} host {t}\n"
+
+
+def test_raw_odometry_is_rebuilt_from_re_anchored_lines(tmp_path):
+    # wheel motion: 1 m straight, then a quarter turn; the corrected poses disagree with it
+    corrected = [(0.0, 0.0, 0.0), (1.2, 0.1, 0.05)]
+    text = _odom((0, 0, 0), 0.0) + _odom((1.0, 0, 0), 1.0) + _flaser([1.0] * 4, corrected[0], 1.1)
+    # after scan 0 (the log anchors at C_0 = origin here, odometry said (1, 0, 0))
+    text += _odom(corrected[0], 1.2) + _odom((1.0, 0.0, 0.0), 2.0) + _flaser([2.0] * 4, corrected[1], 2.1)
+    text += _odom(corrected[1], 2.2)
+    turn = Pose2D(*corrected[1]).compose(Pose2D(0.0, 0.0, math.pi / 2))
+    text += _odom((turn.x, turn.y, turn.theta), 3.0)
+    path = tmp_path / "small.log"
+    path.write_text("# comment\nPARAM robot_front_laser_max 50.0 nohost 0\n" + text)
+    log = read_carmen(path)
+    raw = np.array([p.as_array() for p in log.odometry])
+    # before the first scan the lines are raw; each later line = R_k ⊕ C_k⁻¹ ⊕ ODOM
+    np.testing.assert_allclose(raw, [[0, 0, 0], [1, 0, 0], [1, 0, 0], [2, 0, 0], [2, 0, 0],
+                                     [2, 0, math.pi / 2]], atol=1e-12)
+    assert [p.utime for p in log.truth] == [1_100_000, 2_100_000]
+    assert log.max_range == 50.0 and log.malformed == []
+    np.testing.assert_allclose(log.scans[0].thetas, beam_angles(4))
+    assert log.scans[0].thetas[0] < 0 < log.scans[0].thetas[-1]  # right to left
+
+
+def test_malformed_lines_are_counted_with_their_numbers(tmp_path):
+    text = (_odom((0, 0, 0), 0.0) + "ODOM 1 2\n" + _flaser([1.0] * 3, (0, 0, 0), 1.0)
+            + "FLASER 3 1 2 x 0 0 0 0 0 0 1.5 host 1.5\n" + "FLASER 9 1 2\n" + _odom((0, 0, 0), -2.0))
+    path = tmp_path / "bad.log.gz"
+    with gzip.open(path, "wt") as f:
+        f.write(text)
+    log = read_carmen(path)
+    assert [n for n, _ in log.malformed] == [2, 4, 5, 6]
+    assert len(log.scans) == 1
+
+
+def test_a_file_without_scans_is_one_sentence(tmp_path, capsys):
+    path = tmp_path / "empty.log"
+    path.write_text("# nothing\nPARAM a b\n")
+    with pytest.raises(LogFormatError, match="no FLASER scans"):
+        read_carmen(path)
+    assert main(["import", "carmen", str(path), str(tmp_path / "out.log")]) == 2
+    assert "no FLASER scans" in capsys.readouterr().err
+    assert main(["import", "carmen", str(tmp_path / "missing.log"), str(tmp_path / "o.log")]) == 2
+    assert "no such CARMEN log" in capsys.readouterr().err
+
+
+def test_import_freiburg_writes_the_course_layout(tmp_path, capsys):
+    out = tmp_path / "fr101.log"
+    assert main(["import", "carmen", str(DATASETS["freiburg-101"]), str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "292 scans of 360 beams" in text
+    assert "skipped 1 malformed line(s): 5311" in text  # the ODOM line with a negative timestamp
+    events = load_events(out)
+    channels = [c for _, c, _ in events]
+    assert channels.count(m.LIDAR) == 292 and channels.count(m.TRUE_POSE) == 292
+    description = next(msg for _, c, msg in events if c == m.SENSOR_DESCRIPTION)
+    assert description.preset == "radish-sick" and description.max_range == pytest.approx(80.99)
+    assert description.field_of_view == pytest.approx(math.pi * 359 / 360)
+
+
+@pytest.mark.parametrize("name, scans, dead_reckoning", [("intel", 910, 24.0), ("freiburg-101", 292, 8.56)])
+def test_dead_reckoning_of_the_datasets(name, scans, dead_reckoning):
+    """The rebuilt odometry, aligned to the corrected poses at the scans (SE(2), no time shift)."""
+    from mbot_lab.metrics import interpolate_trajectory, score_trajectory
+
+    log = read_carmen(DATASETS[name])
+    odometry = np.array([(p.utime, *p.as_array()) for p in log.odometry])
+    truth = np.array([(p.utime, *p.as_array()) for p in log.truth])
+    at_scans = np.column_stack((truth[:, 0], interpolate_trajectory(odometry, truth[:, 0])[0]))
+    score = score_trajectory(at_scans, truth, max_offset_s=0.0)
+    assert len(log.scans) == scans
+    assert score.aligned.position == pytest.approx(dead_reckoning, abs=0.05)
