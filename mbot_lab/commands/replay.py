@@ -36,10 +36,10 @@ from mbot_lab.commands._options import (PARTICLES, SEED, add_stack_options, numb
 from mbot_lab.config import load_robot_config
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import relative_poses
-from mbot_lab.metrics import compare_maps, score_trajectory
+from mbot_lab.metrics import compare_maps, relative_pose_error, score_trajectory
 from mbot_lab.ranges import Range
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
-from mbot_lab.slam.slam_node import MODES, SlamConfig, SlamNode
+from mbot_lab.slam.slam_node import MODES, SlamNode, tuned_config
 from mbot_lab.sources.replay import ReplaySource
 
 NAME = "replay"
@@ -83,6 +83,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", help="write poses.csv, slam.log and map.map here")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_stack_options(parser)
+    # no --sensor-model: the report's endpoint model, or the one an imported log's preset tunes
+    parser.set_defaults(sensor_model=None)
+    parser.add_argument("--export", nargs=2, metavar=("FORMAT", "FILE"),
+                        help="also write the estimate for other tools: 'tum' (evo's format; the "
+                             "truth beside it, as FILE with .truth before its suffix)")
 
 
 def detect_preset(source: ReplaySource) -> str | None:
@@ -131,8 +136,6 @@ def _trajectory(source: ReplaySource, channel: str) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mbot_lab.slam.sensor_model import SensorParams
-
     cells = round(args.map_size / args.resolution)
     if not 2 <= cells <= MAX_MAP_CELLS:
         raise MbotLabError(f"--map-size / --resolution must give 2 to {MAX_MAP_CELLS} cells a side "
@@ -147,6 +150,8 @@ def run(args: argparse.Namespace) -> int:
     if description is not None and args.preset is None and args.robot_config is None:
         robot = description  # an imported log says what recorded it
     registry = registry_from_args(args)
+    if args.export and args.export[0].lower() not in EXPORTS:
+        raise MbotLabError(f"--export: unknown format {args.export[0]!r}; formats: {', '.join(EXPORTS)}")
     channels = {ch for _, ch, _ in source.events}
     if m.LIDAR not in channels:
         raise MbotLabError(f"{args.log} has no LIDAR messages to replay")
@@ -172,12 +177,12 @@ def run(args: argparse.Namespace) -> int:
         grid = OccupancyGrid.read(args.map)
     elif args.mode == "localization":
         raise MbotLabError("localization mode needs --map MAP")
-    config = SlamConfig(mode=args.mode, particles=args.particles, seed=args.seed,
-                        pose_channel=pose_channel, odometry_channel=odometry_channel or m.ODOMETRY,
-                        start=_start(args.start, source, args.truth), sensor=SensorParams(model=args.sensor_model),
-                        map_size_m=args.map_size, meters_per_cell=args.resolution,
-                        mapping=registry.load("slam.mapping").MappingParams(hit=args.hit, miss=args.miss),
-                        use_gyro=m.MBOT_IMU in channels)
+    config = tuned_config(robot, registry, mode=args.mode, particles=args.particles, seed=args.seed,
+                          pose_channel=pose_channel, odometry_channel=odometry_channel or m.ODOMETRY,
+                          start=_start(args.start, source, args.truth), sensor_model=args.sensor_model,
+                          map_size_m=args.map_size, meters_per_cell=args.resolution,
+                          mapping=registry.load("slam.mapping").MappingParams(hit=args.hit, miss=args.miss),
+                          use_gyro=m.MBOT_IMU in channels)
     node = SlamNode(config, robot=robot, registry=registry, grid=grid)
     bus = Bus()
     outputs = _Outputs(Path(args.out), bus) if args.out else None
@@ -209,7 +214,9 @@ def run(args: argparse.Namespace) -> int:
         score = score_trajectory(estimate, truth)
         result.update({"rmse": {"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},
                        "time_offset_s": score.time_offset_s, "alignment": list(score.transform),
-                       "scored_poses": score.samples})
+                       "scored_poses": score.samples,
+                       "relative_error": [e.as_dict() for e in relative_pose_error(
+                           estimate, truth, time_offset_s=score.time_offset_s)]})
         if odometry_channel in (m.ODOMETRY, m.MBOT_ODOMETRY) and args.mode != "mapping":
             # odometry alone, started at the same pose as the estimate: the baseline SLAM must beat
             odo = _trajectory(source, odometry_channel)
@@ -217,6 +224,8 @@ def run(args: argparse.Namespace) -> int:
             dead_reckoning = _from_start(start, _interp(odo, estimate[:, 0]))
             base = score_trajectory(np.column_stack((estimate[:, 0], dead_reckoning)), truth)
             result["odometry_rmse"] = {"raw": base.raw.as_dict(), "aligned": base.aligned.as_dict()}
+            result["odometry_relative_error"] = [e.as_dict() for e in relative_pose_error(
+                np.column_stack((estimate[:, 0], dead_reckoning)), truth, time_offset_s=base.time_offset_s)]
     else:
         result["rmse"] = None
         result["rmse_reason"] = unscored
@@ -226,6 +235,8 @@ def run(args: argparse.Namespace) -> int:
         result["weight_resets"] = node.filter.resets
     if outputs is not None:
         result["outputs"] = outputs.paths
+    if args.export:
+        result.setdefault("outputs", {}).update(_export(args.export, estimate, truth))
     if args.json:
         print_json(result)
     else:
@@ -292,6 +303,25 @@ class _Outputs:
         grid.write(self.paths["map"])
 
 
+EXPORTS = ("tum",)
+
+
+def _export(export, estimate: np.ndarray, truth: np.ndarray) -> dict:
+    """Write the estimate (and the truth beside it) in the export format (tum, the only one,
+    checked before the run); their paths."""
+    from mbot_lab.metrics import to_tum
+
+    path = Path(export[1])
+    truth_path = path.with_name(f"{path.stem}.truth{path.suffix or '.tum'}")
+    try:
+        path.write_text(to_tum(estimate))
+        if truth.shape[0]:
+            truth_path.write_text(to_tum(truth))
+    except OSError as exc:
+        raise MbotLabError(f"--export: cannot write {exc.filename} ({exc.strerror})") from None
+    return {"export": str(path), **({"export_truth": str(truth_path)} if truth.shape[0] else {})}
+
+
 def _interp(trajectory: np.ndarray, utimes: np.ndarray) -> np.ndarray:
     from mbot_lab.metrics import interpolate_trajectory
 
@@ -317,6 +347,10 @@ def _print_text(result: dict) -> None:
             print(f"  RMSE vs {result['truth']} {kind:7s}: x {r['x']:.4f} m  y {r['y']:.4f} m  "
                   f"position {r['position']:.4f} m  theta {r['theta']:.4f} rad")
         print(f"  time offset {result['time_offset_s']:+.3f} s")
+        for e in result.get("relative_error", []):
+            print(f"  relative error over {e['distance']:g} m: translation {e['translation_rmse']:.4f} m "
+                  f"({e['translation_percent']:.2f} %), rotation {e['rotation_rmse']:.4f} rad "
+                  f"({e['pairs']} segments)")
         if "odometry_rmse" in result:
             for kind in ("raw", "aligned"):
                 r = result["odometry_rmse"][kind]

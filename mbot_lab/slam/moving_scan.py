@@ -123,7 +123,7 @@ class ScanTiming:
 
     Args:
         lidar: the robot's `mbot_lab.config.LidarConfig` (rate_hz [Hz], angle_sign, min_range and
-            max_range [m], latency_s [s]).
+            max_range [m] (beams clear free space up to its `clear_range`), latency_s [s]).
         correction: the moving-scan correction to apply (the mapping component's `moving_scan`).
         latency: subtract the lidar's stamping latency from degenerate stamps; False when the poses
             come from a channel that already belongs with each stamp (a log's own SLAM).
@@ -155,11 +155,17 @@ class ScanTiming:
 
     def beams(self, scan: LidarScan, prev_utime: int | None, prev_pose, pose) -> MovingScan:
         """The beams of `scan`, moving from `prev_pose` (the previous scan's, at `prev_utime`) to
-        `pose`; the revolution is the gap to the previous scan unless that is implausible."""
-        period = None if prev_utime is None else float(scan.utime - prev_utime)
-        if period is None or period <= 0 or period > self._longest_gap_us:
-            period = self.period_us
-        return self._correct(scan, prev_pose, scan.utime - int(period), pose, period)
+        `pose`; the revolution is the gap to the previous scan unless that is implausible.
+
+        A gap of more than a few revolutions (scans lost, or a key-frame log that keeps one scan
+        per half metre) leaves the revolution at its nominal period, and the pose at its start is
+        read on the line from `prev_pose` at `prev_utime`, not taken to be `prev_pose`."""
+        gap = None if prev_utime is None else float(scan.utime - prev_utime)
+        if gap is None or gap <= 0:
+            return self._correct(scan, prev_pose, scan.utime - int(self.period_us), pose, self.period_us)
+        if gap > self._longest_gap_us:
+            return self._correct(scan, prev_pose, prev_utime, pose, self.period_us)
+        return self._correct(scan, prev_pose, scan.utime - int(gap), pose, gap)
 
     def first_beams(self, scan: LidarScan, poses, odometry, pose) -> MovingScan:
         """The first scan's beams: there is no previous scan pose, so the motion during the
@@ -179,5 +185,5 @@ class ScanTiming:
     def _correct(self, scan, prev_pose, prev_utime, pose, period_us) -> MovingScan:
         lidar = self.lidar
         return self.correction(scan, prev_pose, prev_utime, pose, angle_sign=lidar.angle_sign,
-                               min_range=lidar.min_range, max_range=lidar.max_range,
+                               min_range=lidar.min_range, max_range=lidar.clear_range,
                                period_us=period_us)

@@ -29,11 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbot_lab.geometry import wrap_angle
+from mbot_lab.geometry import Pose2D, wrap_angle
 from mbot_lab.slam import sensor_model
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
-__all__ = ["MatcherParams", "Match", "ScanMatcher", "match_scan"]
+__all__ = ["MatcherParams", "Match", "ScanMatcher", "ScanMatchingProposal", "match_scan", "matcher_table"]
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,8 @@ class Match:
     matched: bool
 
 
-def _table(grid: OccupancyGrid, params: MatcherParams) -> sensor_model.ScoreField:
+def matcher_table(grid: OccupancyGrid, params: MatcherParams = MatcherParams()) -> sensor_model.ScoreField:
+    """The matcher's lookup table of `grid`: the reference likelihood field of its σ."""
     field_params = sensor_model.SensorParams(model="likelihood_field", sigma=params.sigma,
                                              max_distance=params.max_distance)
     return sensor_model.build_field(grid, field_params)
@@ -78,7 +79,7 @@ class ScanMatcher:
         self.field: sensor_model.ScoreField | None = None
 
     def update(self, grid: OccupancyGrid) -> None:
-        self.field = _table(grid, self.params)
+        self.field = matcher_table(grid, self.params)
 
     def match(self, local_endpoints: np.ndarray, guess) -> Match:
         return match_scan(self.field, local_endpoints, guess, self.params)
@@ -160,19 +161,6 @@ def _covariance(scores: np.ndarray, headings: np.ndarray, xs: np.ndarray, ys: np
     return (centred * w[:, None]).T @ centred + np.diag([1e-6, 1e-6, 1e-8])
 
 
-def _between(a, b) -> np.ndarray:
-    """a⁻¹ ⊕ b: pose b (3,) in the frame of pose a (3,)."""
-    c, s = np.cos(a[2]), np.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(b[2] - a[2])])
-
-
-def _compose(a, d) -> np.ndarray:
-    """a ⊕ d: the motion d (3,) in the frame of pose a (3,) applied to a."""
-    c, s = np.cos(a[2]), np.sin(a[2])
-    return np.array([a[0] + c * d[0] - s * d[1], a[1] + s * d[0] + c * d[1], wrap_angle(a[2] + d[2])])
-
-
 class ScanMatchingProposal:
     """Scan-matched odometry for the particle filter's action model (the scan-matching proposal).
 
@@ -199,7 +187,9 @@ class ScanMatchingProposal:
         prev_odometry = np.asarray(prev_odometry, dtype=float)
         if self.chain is None:
             self.chain = prev_odometry.copy()
-        guess = _compose(prev_pose, _between(prev_odometry, odometry))
+        moved = Pose2D.from_array(odometry).relative_to(Pose2D.from_array(prev_odometry))
+        guess = Pose2D.from_array(prev_pose).compose(moved).as_array()
         self.last = match_scan(field, local_endpoints, guess, self.params)
-        previous, self.chain = self.chain, _compose(self.chain, _between(prev_pose, self.last.pose))
+        step = Pose2D.from_array(self.last.pose).relative_to(Pose2D.from_array(prev_pose))
+        previous, self.chain = self.chain, Pose2D.from_array(self.chain).compose(step).as_array()
         return previous, self.chain

@@ -20,6 +20,19 @@ Each scan is processed once odometry (or the pose channel) has passed its utime,
 the scan is interpolated, never extrapolated. Outputs: SLAM_POSE (Pose2D at the scan's utime),
 SLAM_PARTICLES (every scan, filter modes), SLAM_MAP (every ``map_every`` scans and at flush).
 Components come from a `mbot_lab.components.Registry` (default: the reference implementations).
+
+Beyond the course arena (building-scale logs, key-frame scans, long-range lidars: the CARMEN
+datasets) three things change, all chosen by the robot preset through `TUNING` (the course's
+robots keep the report's settings):
+
+* ``proposal="scan_matching"`` — the odometry handed to the particle filter is first corrected by
+  the correlative scan matcher (`mbot_lab.slam.scan_matcher.ScanMatchingProposal`); the action
+  model, the sensor model and the resampler are still the registry's components;
+* the score field is built on the map within reach of the lidar around the robot
+  (`OccupancyGrid.window`), coarsened ``field_cell_factor`` times (`OccupancyGrid.coarsened`), so
+  its cost does not grow with the building;
+* the map grows (``grow_map``) to fit every scan (by default, only the robot's travel), and beams longer than the lidar's usable range
+  (no return included) clear free space up to it and add no hit (`LidarConfig.clear_range`).
 """
 
 from __future__ import annotations
@@ -38,16 +51,35 @@ from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.moving_scan import ScanTiming, to_local
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.pose_buffer import PoseBuffer
+from mbot_lab.slam.scan_matcher import MatcherParams, ScanMatchingProposal, matcher_table
 
 if TYPE_CHECKING:  # the parameter types of the reference components; a registry supplies the code
     from mbot_lab.slam.action_model import ActionParams
     from mbot_lab.slam.mapping import MappingParams
     from mbot_lab.slam.sensor_model import SensorParams
 
-__all__ = ["MODES", "SlamConfig", "SlamNode", "PoseBuffer"]
+__all__ = ["MODES", "PROPOSALS", "TUNING", "SlamConfig", "SlamNode", "PoseBuffer", "tuned_config"]
 
 #: The modes, in the order the TUI cycles through them.
 MODES = ("slam", "localization", "mapping", "action")
+GROWTH = ("travel", "scans", "off")
+GROW_MARGIN_M = 1.0   # [m] the map keeps this much room beyond the robot (or every scan)
+GROW_CHUNK_M = 10.0   # [m] and grows by whole chunks (few reallocations)
+
+#: Where the particle filter's motion comes from: the odometry (the report's) or the odometry
+#: corrected by scan matching.
+PROPOSALS = ("odometry", "scan_matching")
+
+#: SLAM settings per robot preset, over SlamConfig's defaults: SlamConfig fields, and the action
+#: model's, the sensor model's and the matcher's parameters as keyword arguments.
+TUNING: dict[str, dict] = {
+    # the Radish / Freiburg datasets: SICK LMS, key frames every ~0.5 m or ~20°, buildings
+    "radish-sick": {"proposal": "scan_matching", "field_cell_factor": 2, "grow_map": "scans",
+                    "action": {"k1": 0.05, "k2": 0.05, "min_rotation_std": 0.005,
+                               "min_translation_std": 0.01},
+                    "matcher": {"linear_window": 0.5, "angular_window": 0.5, "angular_step": 0.01},
+                    "sensor": {"model": "likelihood_field", "sigma": 0.1}},
+}
 
 
 @dataclass
@@ -70,6 +102,12 @@ class SlamConfig:
         map_every: publish SLAM_MAP every k scans (0: only at flush).
         publish_particles: publish SLAM_PARTICLES every scan (filter modes).
         action, sensor, mapping: the components' parameters (None: their defaults).
+        proposal: one of PROPOSALS.
+        matcher: the scan matcher's parameters (`MatcherParams`; None: its defaults).
+        field_cell_factor: the sensor model's (and matcher's) field is built on the map coarsened
+            this many times (1: the map itself).
+        grow_map: one of GROWTH — "travel": the map grows so that the robot stays GROW_MARGIN_M
+            inside it; "scans": so that every beam fits; "off".
     """
 
     mode: str = "slam"
@@ -87,10 +125,38 @@ class SlamConfig:
     action: ActionParams | None = None
     sensor: SensorParams | None = None
     mapping: MappingParams | None = None
+    proposal: str = "odometry"
+    matcher: MatcherParams | None = None
+    field_cell_factor: int = 1
+    grow_map: str = "travel"
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"unknown SLAM mode {self.mode!r}; modes: {', '.join(MODES)}")
+        if self.grow_map not in GROWTH:
+            raise ValueError(f"unknown map growth {self.grow_map!r}; choices: {', '.join(GROWTH)}")
+        if self.proposal not in PROPOSALS:
+            raise ValueError(f"unknown proposal {self.proposal!r}; proposals: {', '.join(PROPOSALS)}")
+
+
+def tuned_config(robot: RobotConfig, registry: Registry = REFERENCE, *,
+                 sensor_model: str | None = None, **fields) -> SlamConfig:
+    """A SlamConfig with the robot preset's `TUNING` under the given `fields` (which win);
+    `sensor_model` picks the sensor model (None: the preset's, else the report's endpoint model),
+    with the preset's sensor parameters over it."""
+    tuning = dict(TUNING.get(robot.name, {}))
+    sensor = dict(tuning.pop("sensor", {}))
+    model = sensor_model or sensor.pop("model", "endpoint")
+    sensor.pop("model", None)
+    if fields.get("sensor") is None:
+        fields["sensor"] = registry.load("slam.sensor_model").SensorParams(model=model, **sensor)
+    if "action" in tuning and fields.get("action") is None:
+        fields["action"] = registry.load("slam.action_model").ActionParams(**tuning["action"])
+    if "matcher" in tuning and fields.get("matcher") is None:
+        fields["matcher"] = MatcherParams(**tuning["matcher"])
+    for key in ("action", "matcher"):
+        tuning.pop(key, None)
+    return SlamConfig(**{**tuning, **{k: v for k, v in fields.items() if v is not None}})
 
 
 class SlamNode:
@@ -146,6 +212,9 @@ class SlamNode:
         # poses already belong with each scan's stamp (no lidar latency to take off).
         self._motion = self.poses_in if mode == "mapping" else self.odometry
         self.timing = ScanTiming(self.robot.lidar, self.mapping.moving_scan, latency=mode != "mapping")
+        self._proposal = None
+        if config.proposal == "scan_matching" and self.filter is not None:
+            self._proposal = ScanMatchingProposal(config.matcher or MatcherParams())
         self._estimate = {"mapping": self._pose_from_channel, "action": self._pose_from_motion,
                           "localization": self._pose_from_scan, "slam": self._pose_from_scan}[mode]
         self._maps = mode != "localization"
@@ -240,16 +309,29 @@ class SlamNode:
     def _pose_from_scan(self, scan, odometry) -> np.ndarray:
         if self._prev is None:
             return self.filter.pose.copy()
-        prev_utime, prev_odometry, _ = self._prev
+        prev_utime, prev_odometry, prev_pose = self._prev
         beams = self.timing.beams(scan, prev_utime, prev_odometry, odometry)
         endpoints = to_local(beams, odometry)[1]
-        return np.array(self.filter.update(prev_odometry, odometry, endpoints, self._score_field()))
+        if self._proposal is None:
+            return np.array(self.filter.update(prev_odometry, odometry, endpoints, self._score_field()))
+        endpoints = endpoints[beams.hit]  # a beam that hit nothing says nothing about walls
+        moved = Pose2D.from_array(odometry).relative_to(Pose2D.from_array(prev_odometry))
+        guess = Pose2D.from_array(prev_pose).compose(moved)
+        field, table = self._fields_near(guess)
+        before, after = self._proposal.step(prev_odometry, odometry, prev_pose, endpoints, table)
+        return np.array(self.filter.update(before, after, endpoints, field))
 
     def _update_map(self, scan, odometry, pose) -> None:
         if self._prev is None:
             beams = self.timing.first_beams(scan, self._motion, odometry, pose)
         else:
             beams = self.timing.beams(scan, self._prev[0], self._prev[2], pose)
+        if self.config.grow_map != "off" and len(beams):
+            reach = beams.origins[:, :2]
+            if self.config.grow_map == "scans":
+                reach = np.vstack((beams.endpoints, reach))
+            low, high = reach.min(axis=0) - GROW_MARGIN_M, reach.max(axis=0) + GROW_MARGIN_M
+            self.grid.grow_to_fit(low[0], high[0], low[1], high[1], chunk_m=GROW_CHUNK_M)
         self.mapping.update_map(self.grid, beams, self.mapping_params)
         self.grid.utime = scan.utime
         self._map_version += 1
@@ -265,9 +347,19 @@ class SlamNode:
 
     def _score_field(self):
         if self._field_version != self._map_version or self._field is None:
-            self._field = self.sensor_model.build_field(self.grid, self.filter.sensor_params)
+            grid = self.grid.coarsened(self.config.field_cell_factor)
+            self._field = self.sensor_model.build_field(grid, self.filter.sensor_params)
             self._field_version = self._map_version
         return self._field
+
+    def _fields_near(self, guess: Pose2D):
+        """(the sensor model's field, the matcher's table) of the map within reach of the scan at
+        `guess`: the lidar's clear range, the matcher's window and a margin."""
+        matcher = self._proposal.params
+        radius = self.robot.lidar.clear_range + matcher.linear_window + GROW_MARGIN_M
+        local = self.grid.window(guess.x, guess.y, radius).coarsened(self.config.field_cell_factor)
+        field = self.sensor_model.build_field(local, self.filter.sensor_params)
+        return field, matcher_table(local, matcher)
 
     @property
     def poses(self) -> np.ndarray:

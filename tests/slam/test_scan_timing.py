@@ -24,12 +24,15 @@ def test_degenerate_beam_times_lose_the_stamping_latency_and_real_ones_end_the_r
     assert ScanTiming(LIDAR, latency=False).scan_time(_scan(5, [5, 5])).utime == 5
 
 
-def test_an_implausible_gap_to_the_previous_scan_spreads_the_beams_over_one_revolution():
+def test_an_implausible_gap_spreads_the_beams_over_one_revolution_on_the_way_from_the_last_scan():
     timing = ScanTiming(LIDAR)
     scan = _scan(10_000_000, [10_000_000] * 4)
     lost = timing.beams(scan, 1_000_000, (0.0, 0.0, 0.0), (0.4, 0.0, 0.0))   # 9 s: scans were lost
-    # the beams move over the last 0.2 s (one revolution) from the previous pose to this one
-    assert np.allclose(lost.origins[:, 0], [0.1, 0.2, 0.3, 0.4])
+    # the beams span the last 0.2 s (one revolution), on the line from the previous pose 9 s ago:
+    # the robot moved 0.4 m in 9 s, so 0.4 · 0.2 / 9 m during the revolution (a key-frame log's
+    # half metre between scans must not smear one scan over it)
+    step = 0.4 * 0.2 / 9 / 4
+    assert np.allclose(lost.origins[:, 0], [0.4 - 3 * step, 0.4 - 2 * step, 0.4 - step, 0.4])
 
 
 def test_the_first_scan_moves_with_the_odometry_during_its_revolution():
@@ -41,3 +44,12 @@ def test_the_first_scan_moves_with_the_odometry_during_its_revolution():
     beams = timing.first_beams(scan, odometry, (1.0, 0.0, 0.0), (5.0, 5.0, np.pi / 2))
     # the estimate faces +y: the 0.2 m the odometry moved during the revolution is along +y
     assert np.allclose(beams.origins[:, :2], [[5.0, 4.85], [5.0, 4.9], [5.0, 4.95], [5.0, 5.0]])
+
+
+def test_beams_beyond_the_usable_range_clear_free_space_up_to_it_and_hit_nothing():
+    lidar = LidarConfig(rate_hz=5.0, min_range=0.1, max_range=80.0, usable_range=30.0)
+    scan = LidarScan(0, np.array([5.0, 45.0, 81.9]), np.zeros(3), np.zeros(3, dtype=np.int64), np.zeros(3))
+    beams = ScanTiming(lidar).beams(scan, None, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    assert beams.hit.tolist() == [True, False, False]
+    assert beams.ranges.tolist() == [5.0, 30.0, 30.0]
+    assert LidarConfig(max_range=8.0).clear_range == 8.0  # no usable range: the maximum
