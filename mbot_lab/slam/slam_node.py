@@ -50,6 +50,7 @@ from mbot_lab.config import RobotConfig, preset
 from mbot_lab.geometry import Pose2D
 from mbot_lab.slam.moving_scan import ScanTiming, to_local
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
+from mbot_lab.slam import sensor_model as reference_sensor_model
 from mbot_lab.slam.pose_buffer import PoseBuffer
 from mbot_lab.slam.scan_matcher import MatcherParams, ScanMatchingProposal, matcher_table
 
@@ -359,6 +360,8 @@ class SlamNode:
         radius = self.robot.lidar.clear_range + matcher.linear_window + GROW_MARGIN_M
         local = self.grid.window(guess.x, guess.y, radius).coarsened(self.config.field_cell_factor)
         field = self.sensor_model.build_field(local, self.filter.sensor_params)
+        if self.sensor_model is reference_sensor_model and field.model == "likelihood_field":
+            return field, field  # the reference likelihood field is a matcher table already
         return field, matcher_table(local, matcher)
 
     @property
