@@ -48,7 +48,7 @@ class LidarConfig:
     """
 
     model: str = "rplidar-a1"
-    rate_hz: float = ranged(5.5, min=1.0, max=100.0)      # [Hz] revolutions (scans) per second
+    rate_hz: float = ranged(5.5, min=1.0, max=20.0)       # [Hz] revolutions per second
     beams: int = ranged(360, int, min=1, max=100_000)     # beams per revolution (~1°)
     min_range: float = ranged(0.15, min=0.0)              # [m]
     max_range: float = ranged(12.0, **POSITIVE)           # [m]
@@ -115,7 +115,9 @@ PRESETS: dict[str, RobotConfig] = {
     # SICK LMS, 180° from right to left, key-frame scans; SLAM with the scan-matching proposal.
     "radish-sick": RobotConfig(
         name="radish-sick", wheelbase=0.4, robot_radius=0.25, max_wheel_speed=1.0,
-        lidar=LidarConfig(model="sick-lms", rate_hz=75.0, beams=180, min_range=0.0, max_range=80.0,
+        # (a SICK LMS scans at up to 75 Hz; 20 Hz, the declared limit, serves the same here: the
+        # revolution is short beside the key-frame gaps of seconds)
+        lidar=LidarConfig(model="sick-lms", rate_hz=20.0, beams=180, min_range=0.0, max_range=80.0,
                           range_noise_std=0.01, dropout=0.0, angle_sign=1, usable_range=30.0),
     ),
 }
@@ -169,16 +171,15 @@ def read_toml(path: str | Path, what: str, missing: str = "") -> dict:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
 
 
-def robot_from_description(description) -> RobotConfig:
+def robot_from_description(description, source: str = "the log's SENSOR_DESCRIPTION") -> RobotConfig:
     """The robot of a log's SENSOR_DESCRIPTION message: its preset (mbot-classic when unknown) with
-    the lidar's range limits, rate and angle convention as recorded."""
+    the lidar's range limits, rate and angle convention as recorded (checked like a robot file)."""
     base = PRESETS.get(description.preset, PRESETS[DEFAULT_PRESET])
     lidar = dataclasses.replace(
         base.lidar, model=description.lidar_model or base.lidar.model,
         min_range=float(description.min_range), max_range=float(description.max_range),
-        rate_hz=float(description.rate_hz) if description.rate_hz > 0 else base.lidar.rate_hz,
-        angle_sign=1 if description.angle_sign >= 0 else -1)
-    return dataclasses.replace(base, lidar=lidar)
+        rate_hz=float(description.rate_hz), angle_sign=1 if description.angle_sign >= 0 else -1)
+    return check_ranges(dataclasses.replace(base, lidar=lidar), source)
 
 
 def load_robot_config(path: str | Path | None = None, *, preset_name: str | None = None) -> RobotConfig:

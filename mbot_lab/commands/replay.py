@@ -104,7 +104,7 @@ def recorded_robot(source: ReplaySource):
 
     for _, channel, message in source.events:
         if channel == m.SENSOR_DESCRIPTION:
-            return robot_from_description(message)
+            return robot_from_description(message, f"{source.path}: SENSOR_DESCRIPTION")
     return None
 
 

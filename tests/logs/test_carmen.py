@@ -96,3 +96,22 @@ def test_dead_reckoning_of_the_datasets(name, scans, dead_reckoning):
     score = score_trajectory(at_scans, truth, max_offset_s=0.0)
     assert len(log.scans) == scans
     assert score.aligned.position == pytest.approx(dead_reckoning, abs=0.05)
+
+
+def test_a_bad_sensor_description_is_one_sentence(tmp_path, capsys):
+    from mbot_lab.lcmtypes.mbot_lab_msgs import sensor_description_t
+    from mbot_lab.logs.eventlog import LogWriter
+
+    desc = sensor_description_t()
+    desc.preset, desc.lidar_model, desc.origin = "radish-sick", "sick-lms", "test"
+    desc.min_range, desc.max_range, desc.rate_hz, desc.angle_sign = 0.0, -5.0, 20.0, 1
+    path = tmp_path / "bad.log"
+    with LogWriter(path) as writer:
+        writer.write(m.SENSOR_DESCRIPTION, 0, desc.encode())
+        from mbot_lab.logs import codec
+        n = 3
+        scan = m.LidarScan(1, np.ones(n), beam_angles(n), np.ones(n, dtype=np.int64), np.zeros(n))
+        writer.write(m.LIDAR, 1, codec.encode(m.LIDAR, scan))
+    assert main(["replay", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "SENSOR_DESCRIPTION" in err and "max_range" in err and "Traceback" not in err
