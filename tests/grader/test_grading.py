@@ -142,8 +142,8 @@ MUTANTS = {
     "linear mean of θ": ("slam.particle_filter",
                          "theta = np.arctan2(np.dot(w, np.sin(p[:, 2])), np.dot(w, np.cos(p[:, 2])))",
                          "theta = np.dot(w, p[:, 2]) / np.sum(w)", "estimate_pose"),
-    "hit and miss swapped": ("slam.mapping", "delta = -int(params.miss)", "delta = -int(params.hit)",
-                             "update_map"),
+    "hit and miss swapped": ("slam.mapping", "np.full(int(inside.sum()), -int(params.miss)",
+                             "np.full(int(inside.sum()), -int(params.hit)", "update_map"),
     "sensor model without the log": ("slam.sensor_model", "return np.log(scores.sum(axis=1, dtype=np.float64))",
                                      "return scores.sum(axis=1, dtype=np.float64)", "log_likelihood"),
     "frontiers next to unknown by 4-neighbours": (
