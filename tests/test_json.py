@@ -12,7 +12,7 @@ from mbot_lab.cli import build_parser, main
 from mbot_lab.commands._options import to_json
 from mbot_lab.link.topics import CLASSIC, encode_message
 from mbot_lab.logs.eventlog import LogWriter, read_events
-from mbot_lab.paths import ASTAR, CONVEX_LOG
+from mbot_lab.paths import ASTAR, CONVEX_LOG, DATASETS
 
 
 def strict_loads(text: str):
@@ -69,6 +69,9 @@ def _cheap_json_runs(tmp_path) -> dict:
     return {
         ("bench", "exploration"): ["--time-limit", "1"],
         ("bench", "grade"): ["--stages", "control.pid", "--batch", "0"],
+        ("bench", "slam-datasets"): ["--datasets", "freiburg-101", "--seeds", "0", "--scans", "12",
+                                     "--particles", "50", "--out", str(tmp_path / "maps")],
+        ("import",): ["carmen", str(DATASETS["freiburg-101"]), str(tmp_path / "fr101.log")],
         ("check",): ["control.pid", "--submission", reference],
         ("grade",): [reference, "--stages", "control.pid"],
         ("bench", "planning"): ["--no-peers"],

@@ -32,6 +32,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"comma-separated, of {', '.join(DATASETS)} (default: all)")
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default 0,1,2)")
     parser.add_argument("--particles", type=int, default=1000, help="particle count (default 1000)")
+    parser.add_argument("--scans", type=int, default=0, metavar="N",
+                        help="replay only the first N scans of each log (default 0: all)")
     parser.add_argument("--out", default="slam-datasets", metavar="DIR",
                         help="where the map PNGs go (default ./slam-datasets)")
     parser.add_argument("--json", action="store_true", help="print JSON (the default output)")
@@ -84,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
     if unknown or not names:
         raise MbotLabError(f"--datasets: unknown {', '.join(unknown) or '(none)'}; "
                            f"datasets: {', '.join(DATASETS)}")
+    if args.scans < 0:
+        raise MbotLabError(f"--scans must be 0 (all) or more (got {args.scans})")
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError:
@@ -95,7 +99,12 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             log = Path(tmp) / f"{name}.log"
-            write_lcm(read_carmen(DATASETS[name]), log, origin=f"carmen:{DATASETS[name].name}")
+            carmen = read_carmen(DATASETS[name])
+            if args.scans > 0:
+                carmen.scans, carmen.truth = carmen.scans[:args.scans], carmen.truth[:args.scans]
+                end = carmen.scans[-1].utime + 1_000_000
+                carmen.odometry = [p for p in carmen.odometry if p.utime <= end]
+            write_lcm(carmen, log, origin=f"carmen:{DATASETS[name].name}")
             runs = []
             for seed in seeds:
                 result, grid, estimate = _run_once(log, seed, args.particles, registry)
