@@ -48,6 +48,8 @@ def _cheap(tmp_path) -> dict:
         ("bench", "planning"): ["--no-peers"],
         ("bench", "sim"): ["--duration", "0.2", "--repeats", "1"],
         ("bench", "slam"): ["--repeats", "1", "--no-replay"],
+        ("bench", "slam-datasets"): ["--datasets", "freiburg-101", "--seeds", "0", "--scans", "3",
+                                     "--particles", "10", "--out", str(tmp_path / "maps")],
         ("bench", "tui"): ["--no-terminal"],
         ("calibrate",): ["--step", "0.5", "--hold", "0.2", "--out", str(tmp_path / "cal.toml")],
         ("drive-square",): ["--size", "0.25", "--loops", "1"],

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from mbot_lab import messages as m
-from mbot_lab.commands._options import add_stack_options, print_json, registry_from_args
+from mbot_lab.commands._options import PARTICLES, add_stack_options, number, print_json, registry_from_args
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import DATASETS
 
@@ -31,9 +31,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--datasets", default=",".join(DATASETS),
                         help=f"comma-separated, of {', '.join(DATASETS)} (default: all)")
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated seeds (default 0,1,2)")
-    parser.add_argument("--particles", type=int, default=1000, help="particle count (default 1000)")
-    parser.add_argument("--scans", type=int, default=0, metavar="N",
-                        help="replay only the first N scans of each log (default 0: all)")
+    parser.add_argument("--particles", type=PARTICLES, default=1000, help="particle count (default 1000)")
+    parser.add_argument("--scans", type=number(int, min=1), default=None, metavar="N",
+                        help="replay only the first N scans of each log (default: all)")
     parser.add_argument("--out", default="slam-datasets", metavar="DIR",
                         help="where the map PNGs go (default ./slam-datasets)")
     parser.add_argument("--json", action="store_true", help="print JSON (the default output)")
@@ -86,8 +86,6 @@ def run(args: argparse.Namespace) -> int:
     if unknown or not names:
         raise MbotLabError(f"--datasets: unknown {', '.join(unknown) or '(none)'}; "
                            f"datasets: {', '.join(DATASETS)}")
-    if args.scans < 0:
-        raise MbotLabError(f"--scans must be 0 (all) or more (got {args.scans})")
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError:
@@ -100,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         for name in names:
             log = Path(tmp) / f"{name}.log"
             carmen = read_carmen(DATASETS[name])
-            if args.scans > 0:
+            if args.scans is not None:
                 carmen.scans, carmen.truth = carmen.scans[:args.scans], carmen.truth[:args.scans]
                 end = carmen.scans[-1].utime + 1_000_000
                 carmen.odometry = [p for p in carmen.odometry if p.utime <= end]
