@@ -42,10 +42,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _run_once(log: Path, seed: int, particles: int, registry) -> tuple[dict, object, np.ndarray]:
     from mbot_lab.bus import Bus
-    from mbot_lab.commands.replay import recorded_robot
     from mbot_lab.metrics import interpolate_trajectory, relative_pose_error, score_trajectory
     from mbot_lab.slam.slam_node import SlamNode, tuned_config
-    from mbot_lab.sources.replay import ReplaySource
+    from mbot_lab.sources.replay import ReplaySource, recorded_robot
 
     source = ReplaySource(log)
     robot = recorded_robot(source)

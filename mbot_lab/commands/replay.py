@@ -40,12 +40,11 @@ from mbot_lab.metrics import compare_maps, relative_pose_error, score_trajectory
 from mbot_lab.ranges import Range
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 from mbot_lab.slam.slam_node import MODES, SlamNode, tuned_config
-from mbot_lab.sources.replay import ReplaySource
+from mbot_lab.sources.replay import LOG_PREFIX, ReplaySource, detect_preset, recorded_robot
 
 NAME = "replay"
 HELP = "mapping, localization or SLAM on a log, scored"
 
-LOG_PREFIX = "LOG/"  # the log's own SLAM channels are replayed under this prefix
 POSE_CHANNELS = (m.TRUE_POSE, m.SLAM_POSE, m.ODOMETRY, m.MBOT_ODOMETRY)  # messages with x, y, θ
 COORDINATE = Range(float)  # each of --start's x, y, theta
 LOG_ODDS_STEP = number(int, min=0, max=127)  # a cell's log-odds is an int8
@@ -88,24 +87,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--export", nargs=2, metavar=("FORMAT", "FILE"),
                         help="also write the estimate for other tools: 'tum' (evo's format; the "
                              "truth beside it, as FILE with .truth before its suffix)")
-
-
-def detect_preset(source: ReplaySource) -> str | None:
-    """``botlab-w18`` for a Scanse Sweep log (beam thetas running downward), else None."""
-    for utime, channel, message in source.events:
-        if channel == m.LIDAR and len(message) > 1:
-            return "botlab-w18" if message.thetas[0] > message.thetas[-1] else None
-    return None
-
-
-def recorded_robot(source: ReplaySource):
-    """The robot of the log's SENSOR_DESCRIPTION message (an imported log), else None."""
-    from mbot_lab.config import robot_from_description
-
-    for _, channel, message in source.events:
-        if channel == m.SENSOR_DESCRIPTION:
-            return robot_from_description(message, f"{source.path}: SENSOR_DESCRIPTION")
-    return None
 
 
 def _start(text: str, source: ReplaySource | None = None, truth_channel: str = m.TRUE_POSE):

@@ -66,9 +66,9 @@ def build_session(args: argparse.Namespace):
     sensor = None  # the SLAM sensor model's defaults (tuned on the course's logs)
     notices: list[str] = []  # said in the log pane when the UI starts
     if args.replay:
-        from mbot_lab.commands.replay import LOG_PREFIX, detect_preset, odometry_fallback
+        from mbot_lab.commands.replay import odometry_fallback
         from mbot_lab.config import load_robot_config
-        from mbot_lab.sources.replay import ReplaySource
+        from mbot_lab.sources.replay import LOG_PREFIX, ReplaySource, detect_preset
 
         # The log's own SLAM output stays visible to the stack under LOG_*, ours takes the names.
         source = ReplaySource(args.replay, remap={c: LOG_PREFIX + c for c in

@@ -20,9 +20,8 @@ from mbot_lab.components import REFERENCE, Registry
 from mbot_lab.config import load_robot_config
 from mbot_lab.metrics import score_trajectory
 
-__all__ = ["replay_log", "trajectory", "LOG_PREFIX"]
+__all__ = ["replay_log", "trajectory"]
 
-LOG_PREFIX = "LOG/"   # the log's own SLAM channels are replayed under this prefix
 
 
 def trajectory(events, channel: str) -> np.ndarray:
@@ -39,14 +38,14 @@ def replay_log(log: str | Path, *, mode: str = "slam", registry: Registry = REFE
     Returns {"scans", "estimate" (K, 4), "rmse" ({raw, aligned} dicts or None), "time_offset_s",
     "wall_s", "ms_per_scan", "grid", "preset"}.
     """
-    from mbot_lab.commands.replay import detect_preset
     from mbot_lab.slam.sensor_model import SensorParams
     from mbot_lab.slam.slam_node import SlamConfig, SlamNode
-    from mbot_lab.sources.replay import ReplaySource
+    from mbot_lab.sources.replay import LOG_PREFIX, ReplaySource, detect_preset, recorded_robot
 
     source = ReplaySource(log, exclude=(m.SLAM_MAP, m.SLAM_PARTICLES),
                           remap={m.SLAM_POSE: LOG_PREFIX + m.SLAM_POSE})
-    robot = load_robot_config(None, preset_name=preset_name or detect_preset(source))
+    robot = recorded_robot(source) if preset_name is None else None
+    robot = robot or load_robot_config(None, preset_name=preset_name or detect_preset(source))
     channels = {ch for _, ch, _ in source.events}
     odometry = next((c for c in (m.ODOMETRY, m.MBOT_ENCODERS, m.MBOT_ODOMETRY) if c in channels), m.ODOMETRY)
     config = SlamConfig(mode=mode, particles=particles, seed=seed,

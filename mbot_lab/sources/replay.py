@@ -26,13 +26,14 @@ import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from mbot_lab import messages as m
 from mbot_lab.bus import Bus
 from mbot_lab.errors import LogFormatError
 from mbot_lab.logs import codec
 from mbot_lab.logs.damage import LogDamage
 from mbot_lab.logs.eventlog import LogDamageWarning, read_events
 
-__all__ = ["ReplaySource", "ReplayEvent", "load_events"]
+__all__ = ["ReplaySource", "ReplayEvent", "load_events", "LOG_PREFIX", "detect_preset", "recorded_robot"]
 
 MAX_CLOCK_GAP_US = 60_000_000  # a message utime further than this from its event's timestamp is bogus
 
@@ -204,3 +205,25 @@ class ReplaySource:
     def _publish(self, event: ReplayEvent) -> None:
         if self.bus is not None:
             self.bus.publish(self.remap.get(event[1], event[1]), event[2])
+
+
+#: The log's own SLAM channels are replayed under this prefix, so ours can take their names.
+LOG_PREFIX = "LOG/"
+
+
+def detect_preset(source: ReplaySource) -> str | None:
+    """``botlab-w18`` for a Scanse Sweep log (beam thetas running downward), else None."""
+    for utime, channel, message in source.events:
+        if channel == m.LIDAR and len(message) > 1:
+            return "botlab-w18" if message.thetas[0] > message.thetas[-1] else None
+    return None
+
+
+def recorded_robot(source: ReplaySource):
+    """The robot of the log's SENSOR_DESCRIPTION message (an imported log), else None."""
+    from mbot_lab.config import robot_from_description
+
+    for _, channel, message in source.events:
+        if channel == m.SENSOR_DESCRIPTION:
+            return robot_from_description(message, f"{source.path}: SENSOR_DESCRIPTION")
+    return None
