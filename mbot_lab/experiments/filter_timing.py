@@ -76,11 +76,19 @@ class UpdateTiming:
                                         self.odometry, angle_sign=lidar.angle_sign,
                                         min_range=lidar.min_range, max_range=lidar.max_range)
 
-    def median_ms(self, particles: int, repeats: int = 20) -> float:
-        """Median ms of one filter update with `particles` particles."""
+    def filter(self, particles: int):
+        """A filter of `particles` particles around the pose before the step (σ 5 cm, 0.05 rad)."""
         pf = self.pf
         filt = pf.ParticleFilter(self.action, self.sensor, self.resampling,
                                  pf.FilterParams(particles=particles), self.rng)
         filt.initialize_at(self.prev_odometry, std=(0.05, 0.05, 0.05))
-        return median_ms(lambda: filt.update(self.prev_odometry, self.odometry, self.local, self.field),
-                         repeats)
+        return filt
+
+    def update(self, filt) -> None:
+        """One update of `filt` with the step and the scan (what `median_ms` times)."""
+        filt.update(self.prev_odometry, self.odometry, self.local, self.field)
+
+    def median_ms(self, particles: int, repeats: int = 20) -> float:
+        """Median ms of one filter update with `particles` particles."""
+        filt = self.filter(particles)
+        return median_ms(lambda: self.update(filt), repeats)

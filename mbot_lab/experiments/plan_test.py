@@ -21,8 +21,9 @@ __all__ = ["run_tests", "format_report"]
 
 
 def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radius: float = 0.1,
-              wall_weight: float | None = None, registry=None) -> dict:
-    """Run the cases; returns {"passed", "total", "cases", "successful", "failed", "setup_ms"}."""
+              wall_weight: float | None = None, registry=None, keep_paths: bool = False) -> dict:
+    """Run the cases; returns {"passed", "total", "cases", "successful", "failed", "setup_ms"}.
+    With `keep_paths` each case also holds its "path" ((N, 3) poses, empty when none was found)."""
     from dataclasses import replace
 
     from mbot_lab.components import REFERENCE
@@ -74,6 +75,8 @@ def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radiu
                 "length_m": _length(result.poses) if found else None,
                 "median_us": statistics.median(samples) * 1e6,
             })
+            if keep_paths:
+                cases_out[-1]["path"] = result.poses if found else result.poses[:0]
     return {"passed": sum(c["passed"] for c in cases_out), "total": len(cases_out),
             "robot_radius": robot_radius, "repeats": repeats, "wall_weight": params.wall_weight,
             "successful": _table(ok_times, grids), "failed": _table(fail_times, grids),

@@ -35,8 +35,9 @@ def replay_log(log: str | Path, *, mode: str = "slam", registry: Registry = REFE
                preset_name: str | None = None, sensor=None) -> dict:
     """Replay `log` in `mode` with the registry's components; see the module docstring.
 
-    Returns {"scans", "estimate" (K, 4), "rmse" ({raw, aligned} dicts or None), "time_offset_s",
-    "wall_s", "ms_per_scan", "grid", "preset"}.
+    Returns {"scans", "estimate" (K, 4), "truth" (M, 4), "rmse" ({raw, aligned} dicts or None),
+    "time_offset_s", "transform" ((dx m, dy m, dθ rad) of the alignment, or None), "wall_s",
+    "ms_per_scan", "grid", "preset"}.
     """
     from mbot_lab.slam.sensor_model import SensorParams
     from mbot_lab.slam.slam_node import SlamConfig, SlamNode
@@ -62,11 +63,12 @@ def replay_log(log: str | Path, *, mode: str = "slam", registry: Registry = REFE
     wall = time.perf_counter() - started
     estimate = node.poses
     reference = trajectory(source.events, truth)
-    result = {"scans": node.scans, "estimate": estimate, "rmse": None, "time_offset_s": None,
+    result = {"scans": node.scans, "estimate": estimate, "truth": reference, "rmse": None,
+              "time_offset_s": None, "transform": None,
               "wall_s": wall, "ms_per_scan": wall / max(node.scans, 1) * 1e3, "grid": node.grid,
               "preset": robot.name}
     if reference.shape[0] >= 2 and estimate.shape[0] > 2:
         score = score_trajectory(estimate, reference)
         result.update(rmse={"raw": score.raw.as_dict(), "aligned": score.aligned.as_dict()},
-                      time_offset_s=score.time_offset_s)
+                      time_offset_s=score.time_offset_s, transform=score.transform)
     return result
