@@ -166,6 +166,21 @@ class Registry:
 REFERENCE = Registry()
 
 
+def reference_behind_boundary(components: Iterable[str], root: str | Path, like: Registry = REFERENCE) -> Registry:
+    """A registry that runs the reference of `components` as if it were the student's: copied
+    into the scratch folder `root` and run behind the same boundary (isolation and limits) as
+    `like`, so a timing ratio to the student's code compares like with like."""
+    import shutil
+
+    root = Path(root)
+    for name in components:
+        _check_name(name)
+        target = root / Path(*name.split(".")).with_suffix(".py")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(reference_module(name).__file__, target)
+    return Registry(frozenset(components), root, isolation=like.isolation, limits=like.limits)
+
+
 def _check_name(name: str) -> None:
     known = component_names()
     if name not in known:

@@ -129,16 +129,12 @@ def planning_time_ratio(ctx: Context) -> Outcome:
 def _reference_in_a_process(ctx: Context, component: str):
     """A registry whose `component` is the reference, run behind the same boundary as the
     student's (a copy in a scratch submission), so a timing ratio compares like with like."""
-    import shutil
     import tempfile
 
-    from mbot_lab.components import Registry, reference_module
+    from mbot_lab.components import Registry, reference_behind_boundary
 
     root = Path(ctx.memo("reference_submission", lambda: tempfile.mkdtemp(prefix="mbot-lab-reference-")))
-    target = root / Path(*component.split(".")).with_suffix(".py")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copy(reference_module(component).__file__, target)
-    return Registry(frozenset({component}), root, limits=ctx.registry.limits)
+    return reference_behind_boundary([component], root, Registry(limits=ctx.registry.limits))
 
 
 @check("planning.pruning", "prune_rules")

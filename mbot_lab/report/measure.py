@@ -120,10 +120,28 @@ def _square(drive_square, replay_log, log: Path, s: Settings, sim: dict) -> dict
     return {**result, "odometry": odometry, "truth": truth, "slam": slam["estimate"]}
 
 
+TIMED_COMPONENTS = ("slam.action_model", "slam.mapping", "slam.particle_filter", "slam.resampling",
+                    "slam.sensor_model")
+"""The components one timed filter update runs (`experiments.filter_timing.UpdateTiming`)."""
+
+
 def _timing(update_timing, registry: Registry, s: Settings) -> dict:
-    """Table IV: median ms per update with the registry's filter and the reference's, and a
-    particle cloud (300 particles after one update) for the figure."""
-    student, reference = update_timing(registry, seed=s.seed), update_timing(seed=s.seed)
+    """Table IV: median ms per update with the registry's filter and the reference's (behind
+    the same boundary as the student's components, as the grader times it), and a particle
+    cloud (300 particles after one update) for the figure."""
+    from mbot_lab.components import reference_behind_boundary
+
+    timed = sorted(set(TIMED_COMPONENTS) & registry.student)
+    with tempfile.TemporaryDirectory(prefix="mbot-lab-reference-") as root:
+        twin = reference_behind_boundary(timed, root, registry) if timed else REFERENCE
+        try:
+            return _time_both(update_timing(registry, seed=s.seed), update_timing(twin, seed=s.seed), s)
+        finally:
+            if timed:
+                twin.close()
+
+
+def _time_both(student, reference, s: Settings) -> dict:
     rows = {}
     for n in TIMED_PARTICLES:
         # two rounds, alternating, keeping each side's best median: a burst of load on a shared

@@ -66,3 +66,26 @@ def test_quick_report_writes_each_figure_as_png_and_svg_and_links_it(quick_repor
         assert f"({name}.png)" in text
     assert not (out / "explored_map.png").exists()
     assert "Explored small-dungeon map: not run" in text
+
+
+def test_quick_report_on_a_submission_names_the_students_components(tmp_path):
+    """The reference's A* copied into a submission, run behind the student boundary: the report
+    says whose code ran and still has its seven tables."""
+    pytest.importorskip("matplotlib")
+    from pathlib import Path
+
+    from mbot_lab.components import reference_module
+
+    root = tmp_path / "submission"
+    (root / "planning").mkdir(parents=True)
+    (root / "planning" / "astar.py").write_text(Path(reference_module("planning.astar").__file__).read_text())
+    result = subprocess.run(
+        [sys.executable, "-m", "mbot_lab.cli", "report", "--quick", "--student", "planning.astar",
+         "--submission", str(root), "--out", str(tmp_path / "r")],
+        capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "student planning.astar" in result.stdout
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert "the student's planning.astar; the reference for the rest" in text
+    assert len(re.findall(r"^\*\*Table \w+\.", text, flags=re.M)) == 7
+    assert (tmp_path / "r" / "astar_paths.png").exists()
