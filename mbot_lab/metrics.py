@@ -40,7 +40,8 @@ from mbot_lab.geometry import wrap_angle
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
 __all__ = ["Rmse", "TrajectoryScore", "MapScore", "RelativeError", "interpolate_trajectory", "rmse",
-           "align_se2", "score_trajectory", "relative_pose_error", "compare_maps", "to_tum"]
+           "apply_transform", "align_se2", "score_trajectory", "relative_pose_error", "compare_maps",
+           "to_tum"]
 
 
 @dataclass(frozen=True)
@@ -128,6 +129,14 @@ def _apply(rot, shift, angle, poses):
     out[:, :2] = poses[:, :2] @ rot.T + shift
     out[:, 2] = wrap_angle(poses[:, 2] + angle)
     return out
+
+
+def apply_transform(poses: np.ndarray, transform) -> np.ndarray:
+    """(N, 3) poses [x, y, θ] moved by an alignment (dx m, dy m, dθ rad) of `score_trajectory`:
+    p ↦ R(dθ) p + (dx, dy), θ ↦ wrap(θ + dθ)."""
+    dx, dy, angle = transform
+    c, s = np.cos(angle), np.sin(angle)
+    return _apply(np.array([[c, -s], [s, c]]), np.array([dx, dy]), angle, np.asarray(poses, dtype=float))
 
 
 def _aligned_at(estimate, truth, offset_us):

@@ -31,8 +31,9 @@ __all__ = ["run_exploration"]
 
 def run_exploration(world: str = "small-dungeon", seed: int = 0, time_limit_s: float = 900.0,
                     registry=None, particles: int = 300, mode: str = "slam",
-                    meters_per_cell: float = 0.05, progress=None) -> dict:
-    """Run one exploration; `progress(summary)` is called about every simulated 30 s."""
+                    meters_per_cell: float = 0.05, progress=None, keep_map: bool = False) -> dict:
+    """Run one exploration; `progress(summary)` is called about every simulated 30 s. With
+    `keep_map` the result also holds "map", the SLAM map at the end (for the report's figure)."""
     registry = registry or REFERENCE
     sim, bus = open_sim(world, seed=seed, registry=registry)
     start = sim.start_pose
@@ -58,6 +59,8 @@ def run_exploration(world: str = "small-dungeon", seed: int = 0, time_limit_s: f
             next_report += 30_000_000
             progress(_summary(sim, stack, driven, t0, world, seed, events))
     out = _summary(sim, stack, driven, t0, world, seed, events)
+    if keep_map:
+        out["map"] = stack.latest_map
     sim.close()
     return out
 

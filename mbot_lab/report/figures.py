@@ -98,13 +98,11 @@ def drive_square(square: dict) -> Figure:
 
 def aligned(estimate: np.ndarray, transform) -> np.ndarray:
     """The estimate (K, 4) [utime, x, y, θ] moved by the alignment (dx, dy, dθ) of
-    `metrics.score_trajectory`: p ↦ R(dθ) p + (dx, dy)."""
-    dx, dy, dtheta = transform
-    c, s = np.cos(dtheta), np.sin(dtheta)
+    `metrics.score_trajectory` (`metrics.apply_transform`)."""
+    from mbot_lab.metrics import apply_transform
+
     out = np.array(estimate, dtype=float)
-    x, y = out[:, 1].copy(), out[:, 2].copy()
-    out[:, 1], out[:, 2] = c * x - s * y + dx, s * x + c * y + dy
-    out[:, 3] += dtheta
+    out[:, 1:4] = apply_transform(out[:, 1:4], transform)
     return out
 
 
@@ -182,5 +180,6 @@ def explored_map(exploration: dict) -> Figure:
     fig, ax = _axes(f"Explored {exploration['world']}: {exploration['explored_fraction'] * 100:.0f} % "
                     f"explored, return error {exploration['return_error_m'] * 100:.1f} cm",
                     "x [m]", "y [m]", equal=True)
-    _map(ax, exploration["map"])
+    if exploration.get("map") is not None:
+        _map(ax, exploration["map"])
     return fig

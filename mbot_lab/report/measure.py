@@ -99,7 +99,8 @@ def measure(registry: Registry = REFERENCE, settings: Settings = Settings(), pro
     if s.explore:
         from mbot_lab.planning.explore_sim import run_exploration
 
-        step("exploration", lambda: run_exploration("small-dungeon", seed=s.seed, registry=registry))
+        step("exploration", lambda: run_exploration("small-dungeon", seed=s.seed, registry=registry,
+                                                         keep_map=True))
     return out
 
 
