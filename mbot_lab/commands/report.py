@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from mbot_lab.commands._options import SEED, add_stack_options, registry_from_args
+from mbot_lab.commands._options import add_stack_options, registry_from_args
 from mbot_lab.errors import MbotLabError
 
 NAME = "report"
@@ -30,7 +30,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for report.md and the figures")
     parser.add_argument("--quick", action="store_true",
                         help="under a minute: fewer particles and repeats, one loop, no exploration")
-    parser.add_argument("--seed", type=SEED, default=0, help="seed of every experiment (default: 0)")
     add_stack_options(parser)
 
 
@@ -47,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise MbotLabError(f"--out {out} is a file, not a folder")
     registry = registry_from_args(args)
-    settings = Settings.quick(args.seed) if args.quick else Settings(seed=args.seed)
+    settings = Settings.quick() if args.quick else Settings()  # seed 0: the same report every run
     started = time.perf_counter()
     try:
         results = measure(registry, settings,
