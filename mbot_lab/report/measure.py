@@ -1,9 +1,8 @@
 """The report's measurements: every experiment of Tables I–VII and of the figures, run once with
 one registry's components.
 
-``measure(registry, quick=…)`` calls the experiments the commands and the grader call (one
-implementation each: `mbot_lab.sim.experiments`, `mbot_lab.sim.routes`,
-`mbot_lab.planning.explore_sim` and `mbot_lab.experiments`) and returns their plain results,
+``measure(registry, Settings.quick())`` calls the experiments the commands and the grader call (one
+implementation each, in `mbot_lab.experiments`) and returns their plain results,
 which `mbot_lab.report.tables` and `mbot_lab.report.figures` turn into Markdown and figures.
 Table IV's timings are measured twice in the same run, with the registry's filter and with the
 reference's, so the ratio does not depend on the machine.
@@ -64,12 +63,13 @@ def measure(registry: Registry = REFERENCE, settings: Settings = Settings(), pro
     results (see the keys below) with "seconds" (wall time per experiment)."""
     from mbot_lab.control.body_frame import DEFAULT_FORWARD_GAINS, DEFAULT_TURN_GAINS
     from mbot_lab.control.wheel_speed import DEFAULT_WHEEL_GAINS
+    from mbot_lab.experiments.calibration import calibration_sweep
+    from mbot_lab.experiments.drive_square import drive_square
     from mbot_lab.experiments.filter_timing import UpdateTiming
     from mbot_lab.experiments.plan_test import run_tests
     from mbot_lab.experiments.replay import replay_log
+    from mbot_lab.experiments.step_test import wheel_step_test
     from mbot_lab.paths import REPO
-    from mbot_lab.sim.experiments import calibration_sweep, wheel_step_test
-    from mbot_lab.sim.routes import drive_square
     from mbot_lab.slam.action_model import ActionParams
 
     s = settings
@@ -97,7 +97,7 @@ def measure(registry: Registry = REFERENCE, settings: Settings = Settings(), pro
     step("timing", lambda: _timing(UpdateTiming, registry, s))
     step("planning", lambda: run_tests(repeats=s.plan_repeats, registry=registry, keep_paths=True))
     if s.explore:
-        from mbot_lab.planning.explore_sim import run_exploration
+        from mbot_lab.experiments.exploration import run_exploration
 
         step("exploration", lambda: run_exploration("small-dungeon", seed=s.seed, registry=registry,
                                                          keep_map=True))
