@@ -121,7 +121,8 @@ class Registry:
                 elif item:
                     _check_name(item)
                     chosen.add(item)
-        return cls(frozenset(chosen), Path(submission) if submission else None, isolation=isolation,
+        # resolved: the student's process does not share this one's working directory
+        return cls(frozenset(chosen), Path(submission).resolve() if submission else None, isolation=isolation,
                    timeouts=timeouts)
 
     def is_student(self, name: str) -> bool:

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import argparse
 
-from mbot_lab.commands._options import PARTICLES, SEED, number, print_json, registry_from_args
+from mbot_lab.commands._options import (EXPLORATION, PARTICLES, PICO, SEED, SLAM, add_student_options,
+                                        components, number, print_json, registry_from_args)
 
 NAME = "exploration"
 HELP = "exploration on the simulator: coverage, return error"
+USES = tuple(dict.fromkeys(PICO + ("control.motion",) + SLAM + EXPLORATION))  # the full stack
 
 TARGET_FRACTION = 0.95
 TARGET_RETURN_M = 0.05
@@ -30,8 +32,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="slam: the particle filter's pose; mapping: the true pose")
     parser.add_argument("--particles", type=PARTICLES, default=300)
     parser.add_argument("--json", action="store_true", help="JSON output (the default)")
-    parser.add_argument("--student", default=None, help="student components (e.g. planning.exploration)")
-    parser.add_argument("--submission", default=None, help="directory of the student's files")
+    add_student_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,5 +54,5 @@ def run(args: argparse.Namespace) -> int:
                          "max_return_error_m": max(r["return_error_m"] for r in mine)}
     print_json({"mode": args.mode, "time_limit_s": args.time_limit,
                 "targets": {"explored_fraction": TARGET_FRACTION, "return_error_m": TARGET_RETURN_M},
-                "worlds": worlds, "runs": runs})
+                "worlds": worlds, "runs": runs, "components": components(args, registry)})
     return 0

@@ -15,13 +15,14 @@ import time
 
 
 from mbot_lab import messages as m
-from mbot_lab.commands._options import add_stack_options, number, print_json, registry_from_args
+from mbot_lab.commands._options import SLAM, add_stack_options, components, number, print_json, registry_from_args
 from mbot_lab.experiments.filter_timing import LOG, UpdateTiming, median_ms
 from mbot_lab.paths import REPO as PROJECT_ROOT
 from mbot_lab.sources.replay import ReplaySource
 
 NAME = "slam"
 HELP = "particle filter, mapping and full-SLAM timings"
+USES = SLAM
 
 COUNTS = (100, 300, 500, 1000, 2000, 5000, 10000)
 
@@ -30,7 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=number(int, min=1), default=30, help="timed updates per count (default 30)")
     parser.add_argument("--json", action="store_true", help="print JSON (the default output)")
     parser.add_argument("--no-replay", action="store_true", help="skip the full-SLAM replay timing")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
               "extended_ms": {str(int(c)): t for c, t in measured[len(COUNTS):]}}
     if not args.no_replay:
         result["replay"] = _replay(robot, registry)
-    print_json(result)
+    print_json({**result, "components": components(args, registry)})
     return 0
 
 

@@ -11,10 +11,12 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict
 
-from mbot_lab.commands._options import add_sim_options, add_stack_options, number, print_json, sim_kwargs
+from mbot_lab.commands._options import (add_sim_options, add_stack_options, components, number,
+                                        print_components, print_json, sim_kwargs)
 
 NAME = "calibrate"
 HELP = "duty sweep and duty↔speed fit per wheel and direction"
+USES = ("control.calibration", "odometry.odometry")  # the sweep sets the duties itself
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -26,7 +28,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hold", type=number(float, min=0, min_open=True), default=0.8, metavar="S",
                         help="seconds at each duty (default 0.8; the speed is measured on the second half)")
     parser.add_argument("--json", action="store_true", help="print JSON")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,10 +47,12 @@ def run(args: argparse.Namespace) -> int:
         "sweep": {"duty": result["duties"], "left_speed": result["left_speeds"],
                   "right_speed": result["right_speeds"]},
         "sim_time_s": result["sim_time_s"],
+        "components": components(args, registry),
     }
     if args.json:
         print_json(summary)
     else:
+        print_components(args, registry)
         print(f"wrote {args.out}: duty = slope * speed + intercept")
         for key, fit in lines.items():
             print(f"  {key:15s} slope {fit['slope']:.4f} /(m/s)  intercept {fit['intercept']:+.4f}  "

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import argparse
 
-from mbot_lab.commands._options import (SEED, add_sim_options, add_stack_options, number, print_json,
-                                        sim_kwargs)
+from mbot_lab.commands._options import (PICO, SEED, add_sim_options, add_stack_options, components, number,
+                                        print_components, print_json, sim_kwargs)
 
 NAME = "drive-square"
 HELP = "drive the square with the RTR controller; final error"
+USES = PICO + ("control.motion",)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -29,7 +30,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", metavar="LOG", help="record the (first) run to an LCM log")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_sim_options(parser, world="square")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,8 +54,9 @@ def run(args: argparse.Namespace) -> int:
             "runs": runs,
         }
     if args.json:
-        print_json(summary)
+        print_json({**summary, "components": components(args, kwargs["registry"])})
     else:
+        print_components(args, kwargs["registry"])
         for r in runs:
             print(f"seed {r['seed']}: final error {r['final_error']['position_m'] * 100:.2f} cm, "
                   f"{r['final_error']['heading_rad'] * 57.29578:.2f}°; odometry drift "

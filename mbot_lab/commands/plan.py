@@ -11,10 +11,12 @@ import argparse
 import time
 from dataclasses import replace
 
-from mbot_lab.commands._options import add_stack_options, number, print_json, registry_from_args
+from mbot_lab.commands._options import (PLANNING, add_stack_options, components, number, print_components,
+                                        print_json, registry_from_args)
 
 NAME = "plan"
 HELP = "plan one A* path on a .map from --start to --goal"
+USES = PLANNING
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -29,7 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-prune", action="store_true", help="return every cell of the path")
     parser.add_argument("--unknown-blocked", action="store_true", help="treat unknown cells as blocked")
     parser.add_argument("--json", action="store_true", help="print JSON")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,10 +53,13 @@ def run(args: argparse.Namespace) -> int:
     out = {"ok": result.ok, "reason": result.reason, "message": result.message,
            "start": args.start, "goal": args.goal, "poses": result.poses.tolist(),
            "cost_m": result.cost if result.ok else None,
-           "setup_ms": (t1 - t0) * 1e3, "plan_ms": (t2 - t1) * 1e3}
+           "setup_ms": (t1 - t0) * 1e3, "plan_ms": (t2 - t1) * 1e3,
+           "components": components(args, registry)}
     if args.json:
         print_json(out)
-    elif result.ok:
+        return 0 if result.ok else 1
+    print_components(args, registry)
+    if result.ok:
         print(f"path of {len(result.poses)} poses, cost {result.cost:.3f} m "
               f"(setup {out['setup_ms']:.1f} ms, plan {out['plan_ms']:.2f} ms)")
         for x, y, theta in result.poses:

@@ -19,12 +19,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mbot_lab.commands._options import add_stack_options, number, print_json, registry_from_args
+from mbot_lab.commands._options import (PLANNING, add_stack_options, components, number, print_components,
+                                        print_json, registry_from_args)
 from mbot_lab.experiments.plan_test import format_report, run_tests
 from mbot_lab.paths import ASTAR
 
 NAME = "plan-test"
 HELP = "the BotLab A* test cases and their timing tables"
+USES = PLANNING
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -37,15 +39,17 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--wall-weight", type=number(float, min=0), default=None,
                         help="weight of the wall cost term (default: the planner's; 0 = shortest)")
     parser.add_argument("--json", action="store_true", help="print JSON")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
+    registry = registry_from_args(args)
     report = run_tests(args.grids or None, repeats=args.repeats, folder=Path(args.dir),
                        robot_radius=args.robot_radius, wall_weight=args.wall_weight,
-                       registry=registry_from_args(args))
+                       registry=registry)
     if args.json:
-        print_json(report)
+        print_json({**report, "components": components(args, registry)})
     else:
+        print_components(args, registry)
         print(format_report(report))
     return 0 if report["passed"] == report["total"] else 1

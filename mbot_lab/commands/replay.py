@@ -31,8 +31,8 @@ import numpy as np
 
 from mbot_lab import messages as m
 from mbot_lab.bus import Bus
-from mbot_lab.commands._options import (PARTICLES, SEED, add_stack_options, number, print_json,
-                                        registry_from_args)
+from mbot_lab.commands._options import (PARTICLES, SEED, SLAM, add_stack_options, components, number,
+                                        print_components, print_json, registry_from_args)
 from mbot_lab.config import load_robot_config
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import relative_poses
@@ -44,6 +44,7 @@ from mbot_lab.sources.replay import LOG_PREFIX, ReplaySource, detect_preset, rec
 
 NAME = "replay"
 HELP = "mapping, localization or SLAM on a log, scored"
+USES = SLAM
 
 POSE_CHANNELS = (m.TRUE_POSE, m.SLAM_POSE, m.ODOMETRY, m.MBOT_ODOMETRY)  # messages with x, y, θ
 COORDINATE = Range(float)  # each of --start's x, y, theta
@@ -81,7 +82,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="side of the square map built, centred on the origin (default 10 m)")
     parser.add_argument("--out", metavar="DIR", help="write poses.csv, slam.log and map.map here")
     parser.add_argument("--json", action="store_true", help="print JSON")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
     # no --sensor-model: the report's endpoint model, or the one an imported log's preset tunes
     parser.set_defaults(sensor_model=None)
     parser.add_argument("--export", nargs=2, metavar=("FORMAT", "FILE"),
@@ -188,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
                     "realtime_factor": source.duration_s / wall if wall > 0 else float("inf"),
                     "truth": args.truth, "odometry_source": odometry_source,
                     "log_damage": source.damage.as_dict() if source.damage else None,
-                    "warnings": notes}
+                    "warnings": notes, "components": components(args, registry)}
     truth = _trajectory(source, args.truth)  # events keep the log's channel names
     unscored = _why_unscored(estimate, truth, args.truth)
     if unscored is None:
@@ -221,6 +222,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result)
     else:
+        print_components(args, registry)
         _print_text(result)
     return 0
 

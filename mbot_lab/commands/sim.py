@@ -15,13 +15,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from mbot_lab.commands._options import (add_sim_options, add_stack_options, field_number, number,
-                                        print_json, registry_from_args, sim_kwargs)
+from mbot_lab.commands._options import (EXPLORATION, PICO, SLAM, add_sim_options, add_stack_options,
+                                        components, field_number, number, print_components, print_json,
+                                        registry_from_args, sim_kwargs)
 from mbot_lab.config import LidarConfig
 from mbot_lab.errors import MbotLabError
 
 NAME = "sim"
 HELP = "run the simulator headless, record an LCM log"
+USES = PICO + ("control.motion",)
+EXPLORE_USES = tuple(dict.fromkeys(USES + SLAM + EXPLORATION))  # --task explore: the full stack
 EXPLORE_IGNORES = ("record", "drive", "no_lidar", "lidar_rate", "world_odometry", "calibration",
                    "gyrodometry", "no_noise", "preset", "robot_config")
 
@@ -44,7 +47,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--world-odometry", action="store_true",
                         help="start ODOMETRY at the start pose (world frame) instead of the origin")
     parser.add_argument("--json", action="store_true", help="print a JSON summary")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,10 +72,12 @@ def run(args: argparse.Namespace) -> int:
     summary.update(wall_s=round(wall, 3),
                    realtime_factor=round(result["sim_time_s"] / wall, 1) if wall > 0 else None,
                    **{key: result[key] for key in ("laps", "true_pose", "odometry_drift_m", "messages")},
-                   record=args.record, events=result["events"])
+                   record=args.record, events=result["events"],
+                   components=components(args, kwargs["registry"]))
     if args.json:
         print_json(summary)
     else:
+        print_components(args, kwargs["registry"])
         truth = summary["true_pose"]
         print(f"sim:{summary['world']} seed {summary['seed']}: {summary['sim_time_s']:.1f} s simulated "
               f"in {wall:.2f} s ({summary['realtime_factor']}x), drive={drive}, laps={summary['laps']}")
@@ -91,11 +96,12 @@ def _explore(args: argparse.Namespace) -> int:
     if ignored:
         raise MbotLabError(f"--task explore runs the simulator's default robot and takes no "
                            f"{', '.join(ignored)}")
-    result = run_exploration(args.world, seed=args.seed, time_limit_s=limit,
-                             registry=registry_from_args(args))
+    registry = registry_from_args(args, uses=EXPLORE_USES)
+    result = run_exploration(args.world, seed=args.seed, time_limit_s=limit, registry=registry)
     if args.json:
-        print_json(result)
+        print_json({**result, "components": components(args, registry)})
     else:
+        print_components(args, registry)
         print(f"explore {result['world']} seed {result['seed']}: explored "
               f"{result['explored_fraction'] * 100:.1f} %, return error "
               f"{result['return_error_m'] * 100:.1f} cm, {result['sim_time_s']:.0f} s simulated "

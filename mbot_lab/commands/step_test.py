@@ -13,11 +13,13 @@ from __future__ import annotations
 import argparse
 import csv
 
-from mbot_lab.commands._options import add_sim_options, add_stack_options, number, print_json, sim_kwargs
+from mbot_lab.commands._options import (PICO, add_sim_options, add_stack_options, components, number,
+                                        print_components, print_json, sim_kwargs)
 from mbot_lab.errors import MbotLabError
 
 NAME = "step-test"
 HELP = "wheel-speed or body-velocity step responses"
+USES = ("control.pid", "control.wheel_speed", "control.body_frame", "odometry.odometry")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -29,7 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--csv", metavar="FILE", help="write the time series to a CSV file")
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_sim_options(parser, world="square", gyrodometry=False)  # the step test reads true speeds
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,8 +60,9 @@ def run(args: argparse.Namespace) -> int:
             csv.writer(handle).writerows(rows)
         summary["csv"] = args.csv
     if args.json:
-        print_json(summary)
+        print_json({**summary, "components": components(args, kwargs["registry"])})
     else:
+        print_components(args, kwargs["registry"])
         items = ([("left", summary["left"]), ("right", summary["right"])] if args.wheel is not None
                  else [(f"{s['axis']} {s['setpoint']:.3f}", s) for s in summary["segments"]])
         for label, m in items:

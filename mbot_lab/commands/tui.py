@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import argparse
 
-from mbot_lab.commands._options import (PARTICLES, SEED, add_stack_options, number, registry_from_args,
-                                        robot_from_args)
+from mbot_lab.commands._options import (EXPLORATION, PARTICLES, PICO, SEED, SLAM, add_stack_options, number,
+                                        registry_from_args, robot_from_args)
 from mbot_lab.errors import MbotLabError
 
 NAME = "tui"
 HELP = "the terminal UI on the simulator, a replay or the robot"
 DEFAULT_WORLD = "convex"
+USES = tuple(dict.fromkeys(PICO + ("control.motion",) + SLAM + EXPLORATION))  # the whole stack
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +39,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", metavar="MAP", help="a .map file for localization mode")
     parser.add_argument("--particles", type=PARTICLES, default=300, help="particles of the filter")
     parser.add_argument("--record-dir", default=".", help="where r writes its LCM logs")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def build_session(args: argparse.Namespace):
@@ -49,7 +50,11 @@ def build_session(args: argparse.Namespace):
     from mbot_lab.stack import Stack
     from tui.runtime import StackRunner
 
-    registry = registry_from_args(args)
+    import warnings
+
+    with warnings.catch_warnings(record=True) as unused:  # said in the log pane, not under the UI
+        warnings.simplefilter("always")
+        registry = registry_from_args(args)
     printed = None
     if registry.student and registry.isolation == "process":
         # what the student's code prints would land on the screen: it goes to a file instead
@@ -64,7 +69,7 @@ def build_session(args: argparse.Namespace):
     odometry_channel = m.ODOMETRY
     truth = m.TRUE_POSE
     sensor = None  # the SLAM sensor model's defaults (tuned on the course's logs)
-    notices: list[str] = []  # said in the log pane when the UI starts
+    notices: list[str] = [str(w.message) for w in unused]  # said in the log pane when the UI starts
     if args.replay:
         from mbot_lab.commands.replay import odometry_fallback
         from mbot_lab.config import load_robot_config
