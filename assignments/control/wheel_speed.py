@@ -1,5 +1,10 @@
 """Student stub: wheel-speed control, calibrated feed-forward plus a PID per wheel (report II.A.1).
-Reference: mbot_lab/control/wheel_speed.py."""
+
+Run it: ``mbot-lab check control.wheel_speed``; ``mbot-lab step-test --wheel 0.5 --student
+control.wheel_speed`` (rise, settling, overshoot and steady-state error of both wheels on the
+simulator; without --student it runs the reference, to compare; ``--calibration FILE`` from
+``mbot-lab calibrate``).
+"""
 
 from __future__ import annotations
 
@@ -15,7 +20,8 @@ class WheelSpeedController:
 
     Args:
         calibration: the duty ↔ speed lines (default: Calibration.nominal()).
-        gains: PID gains used for both wheels.
+        gains: PID gains used for both wheels: self.left = pid_class(gains), self.right =
+            pid_class(gains).
         feedforward: False runs PID only.
         pid_class: the PID implementation to build the two loops with: pid_class(gains).
     """
@@ -35,7 +41,9 @@ class WheelSpeedController:
                measured_right: float, dt: float) -> tuple[float, float]:
         """Duties (left, right) for wheel speed setpoints and measurements [m/s] after `dt` [s].
 
-        For each wheel: d = clip(FF(v*) + PID(v* − v), −1, 1), FF(v*) = calibration.duty(side, v*)
-        (0 when feedforward is False); a zero setpoint gives duty 0 and resets that wheel's PID.
+        For each wheel: d = clip(FF(v*) + PID(v* − v), −1, 1), FF(v*) =
+        self.calibration.duty(side, v*) with side "left" or "right" (0 when self.feedforward is
+        False), PID = that wheel's self.left / self.right .update(v* − v, dt). A zero setpoint
+        gives duty 0.0 and resets that wheel's PID (without updating it).
         """
         raise NotImplementedError

@@ -6,6 +6,12 @@ nearest obstacle cell (log-odds > 0):
     d(c) = res · min_{o ∈ O} ‖c − o‖₂,     d(o) = 0 for obstacle cells.
 
 Use a distance transform (``scipy.ndimage.distance_transform_edt``), not a loop over cells.
+Arrays are (H, W) = (grid.height, grid.width), indexed [row, col] = [cy, cx] like
+`OccupancyGrid.cells` (int8 log-odds); res = `OccupancyGrid.meters_per_cell`.
+
+Run it: ``mbot-lab check planning.obstacle_distance``; ``mbot-lab plan-test --student
+planning.obstacle_distance`` (the planner blocks and prices cells with your distances; without
+--student it runs the reference, to compare).
 """
 
 from __future__ import annotations

@@ -5,8 +5,20 @@ position and heading,
 
     ‖P_i − K‖ < Δs   and   |wrap(θ_i − θ_K)| < Δθ        (Δs = 0.2 m, Δθ = 0.5 rad),
 
-but only if the straight segment from K to P_{i+1} crosses no blocked cell. Keep the first and the
-last pose; recompute each kept pose's θ as the heading of the segment leaving it (the last keeps its θ).
+but only if the straight segment from K to P_{i+1} touches no blocked cell and no cell outside the
+grid (every cell the segment passes through, exactly — at a corner crossing both side cells — not
+samples of it). Δs = `PruneParams.distance`, Δθ = `PruneParams.angle`; wrap with
+`mbot_lab.geometry.wrap_angle`. Keep the first and the last pose; recompute each kept pose's θ as
+the heading atan2(Δy, Δx) of the kept segment leaving it (the last keeps its own θ). A path of at
+most two poses is returned unchanged (a copy).
+
+Cells: `OccupancyGrid.world_to_cell(x, y)` returns (cx, cy); `blocked` is (H, W) indexed
+[cy, cx] (row, col); `OccupancyGrid.contains(cx, cy)` says whether a cell is inside.
+
+Run it: ``mbot-lab check planning.pruning``; ``mbot-lab plan MAP --start X Y --goal X Y --student
+planning.pruning`` (compare the poses with the same command without --student, or with
+--no-prune); ``mbot-lab plan-test --student planning.pruning`` checks the pruned paths stay in free
+space.
 """
 
 from __future__ import annotations
@@ -20,7 +32,8 @@ __all__ = ["PruneParams", "prune_path", "segment_is_clear"]
 
 def segment_is_clear(a, b, blocked: np.ndarray, grid, step_cells: float = 0.1) -> bool:
     """True when every point of segment a → b (x, y) [m] lies in a cell inside the grid that is not
-    blocked ((H, W) bool). Sample points every `step_cells` cells, both ends included."""
+    blocked ((H, W) bool, [row, col]). Sample n + 1 evenly spaced points, both ends included, n =
+    max(ceil(length / (grid.meters_per_cell · step_cells)), 1) (a → a: the one cell of a)."""
     raise NotImplementedError
 
 

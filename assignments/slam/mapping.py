@@ -1,6 +1,14 @@
 """Student stub: log-odds occupancy mapping with Bresenham rays (report II.B.1).
 
-Fill in the functions below; `mbot-lab replay LOG --mode mapping --student slam.mapping` runs them.
+Cells: `OccupancyGrid.world_to_cell(x, y)` returns (cx, cy) (floor((p − origin) / res)); the
+log-odds array is grid.cells[cy, cx], (grid.height, grid.width) int8; `OccupancyGrid.contains(cx,
+cy)` says whether a cell is inside. Angles: `mbot_lab.geometry.wrap_angle`. The log-odds steps are
+`MappingParams.hit` and `MappingParams.miss` (BotLab: 3 and 1).
+
+Run it: ``mbot-lab check slam.mapping``; ``mbot-lab replay LOG --mode mapping --student slam.mapping
+--map-truth MAP --out DIR`` (maps the log along its own poses: map precision/recall against the
+true map, DIR/map.map to look at; the same command without --student runs the reference, to
+compare); ``mbot-lab tui --replay LOG --mode mapping --student slam.mapping`` to watch it.
 """
 
 from __future__ import annotations
@@ -25,8 +33,10 @@ def bresenham_rays(x0, y0, x1, y1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         (ray, cx, cy): (K,) int arrays; ray[k] says which ray cell (cx[k], cy[k]) belongs to.
 
     A ray from (x0, y0) to (x1, y1) has n = max(|Δx|, |Δy|) cells before its endpoint, the k-th
-    (k = 0 … n−1) being (x0 + round(k·Δx/n), y0 + round(k·Δy/n)). Hint: np.repeat the ray index
-    n times and build k with a cumulative sum, instead of a Python loop over rays.
+    (k = 0 … n−1) being (x0 + round(k·Δx/n), y0 + round(k·Δy/n)), round half up, in integers:
+    round(k·Δ/n) = floor((2·k·Δ + n) / (2·n)) (numpy's // floors negatives too). Rays follow one
+    another in input order, cells in k order; a ray with start = end has no cells. Hint: np.repeat
+    the ray index n times and build k with a cumulative sum, instead of a Python loop over rays.
     """
     raise NotImplementedError
 
@@ -56,8 +66,11 @@ def update_map(grid: OccupancyGrid, beams: MovingScan, params: MappingParams = M
     """Apply one scan to `grid` in place (int8 log-odds in grid.cells[y, x]).
 
     For every beam: the cells of the Bresenham line from the origin's cell to the endpoint's cell
-    (grid.world_to_cell), except the endpoint cell, get −params.miss; the endpoint cell gets
-    +params.hit when beams.hit is True (nothing on a max-range beam). Clamp to [−127, 127].
-    Ignore cells outside the grid. Hint: np.bincount adds up the updates of all beams at once.
+    (grid.world_to_cell of beams.origins[:, :2] and beams.endpoints), except the endpoint cell, get
+    −params.miss; the endpoint cell gets +params.hit when beams.hit is True (nothing on a max-range
+    beam). All beams of the scan at once: add up every cell's updates first, then clamp the sum
+    once to [−127, 127] (a cell crossed by k rays and hit by j gets clamp(l + j·hit − k·miss)).
+    Ignore cells outside the grid; a scan without beams changes nothing. Returns None. Hint:
+    np.bincount adds up the updates of all beams at once.
     """
     raise NotImplementedError
