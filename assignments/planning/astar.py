@@ -118,5 +118,5 @@ class Planner:
 
 
 def plan(grid, start, goal, params: PlannerParams = PlannerParams()) -> PlanResult:
-    """Plan once on `grid` from start to goal (x, y[, θ]) [m]: ``Planner(grid, params).plan(start, goal)``."""
+    """Plan once on `grid` from start to goal (x, y[, θ]) [m]: Planner(grid, params).plan(start, goal)."""
     raise NotImplementedError

@@ -15,7 +15,8 @@ import time
 
 
 from mbot_lab import messages as m
-from mbot_lab.commands._options import SLAM, add_stack_options, components, number, print_json, registry_from_args
+from mbot_lab.commands._options import (SLAM, add_stack_options, components, number, print_json,
+                                        registry_from_args)
 from mbot_lab.experiments.filter_timing import LOG, UpdateTiming, median_ms
 from mbot_lab.paths import REPO as PROJECT_ROOT
 from mbot_lab.sources.replay import ReplaySource

@@ -109,8 +109,8 @@ def registry_from_args(args: argparse.Namespace, *, uses: tuple[str, ...] | None
     if uses is not None:
         args._uses = tuple(uses)
     uses = getattr(args, "_uses", None)
-    named = [n.strip() for n in (getattr(args, "student", None) or "").split(",") if n.strip() not in ("", "all")]
-    unused = [n for n in named if uses is not None and n not in uses]
+    named = [n.strip() for n in (getattr(args, "student", None) or "").split(",")]
+    unused = [n for n in named if uses is not None and n not in ("", "all") and n not in uses]
     if unused:
         warnings.warn(f"{getattr(args, '_command', 'this command')} does not use {', '.join(unused)} "
                       f"(--student): it runs {', '.join(uses)}", stacklevel=2)
