@@ -36,8 +36,9 @@ The plan must reach the optimum of this cost (to 1e-6 m).
   atan2(Δy, Δx) of the segment leaving it, the last pose takes the goal's θ when the goal has
   one, else the last segment's heading. With `PlannerParams.prune` (default True) the poses are
   then thinned by planning.pruning: ``prune_path(poses, self.blocked, grid,
-  PruneParams(params.prune_distance, params.prune_angle))``, loaded as
-  ``registry.load("planning.pruning")`` (registry None: ``mbot_lab.components.REFERENCE``).
+  PruneParams(params.prune_distance, params.prune_angle))`` (PruneParams from
+  mbot_lab.planning.pruning), the module loaded as ``registry.load("planning.pruning")`` (registry
+  None: ``mbot_lab.components.REFERENCE``).
 
 Run it: ``mbot-lab check planning.astar`` (the visible checks), ``mbot-lab plan-test --student
 planning.astar`` (the BotLab test grids: path rules and timing tables; without --student it runs
