@@ -19,12 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from mbot_lab import messages as m
-from mbot_lab.commands._options import PARTICLES, add_stack_options, number, print_json, registry_from_args
+from mbot_lab.commands._options import (PARTICLES, SLAM, add_stack_options, components, number, print_json,
+                                        registry_from_args)
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import DATASETS
 
 NAME = "slam-datasets"
 HELP = "SLAM on the Intel and Freiburg 101 logs, scored"
+USES = SLAM
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -37,7 +39,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="slam-datasets", metavar="DIR",
                         help="where the map PNGs go (default ./slam-datasets)")
     parser.add_argument("--json", action="store_true", help="print JSON (the default output)")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def _run_once(log: Path, seed: int, particles: int, registry) -> tuple[dict, object, np.ndarray]:
@@ -114,5 +116,5 @@ def run(args: argparse.Namespace) -> int:
                 "worst": {"slam_aligned_rmse_m": max(r["slam"]["aligned_rmse_m"] for r in runs),
                           "dead_reckoning_aligned_rmse_m": runs[0]["dead_reckoning"]["aligned_rmse_m"],
                           "realtime_factor": min(r["realtime_factor"] for r in runs)}}
-    print_json(report)
+    print_json({**report, "components": components(args, registry)})
     return 0
