@@ -19,18 +19,21 @@ import sys
 import time
 from pathlib import Path
 
-from mbot_lab.commands._options import add_stack_options, registry_from_args
+from mbot_lab.commands._options import (EXPLORATION, PICO, PLANNING, SLAM, add_stack_options,
+                                        registry_from_args)
 from mbot_lab.errors import MbotLabError
 
 NAME = "report"
 HELP = "measure the report's tables and draw its figures"
+USES = tuple(dict.fromkeys(PICO + ("control.calibration", "control.motion") + SLAM + PLANNING
+                           + EXPLORATION))
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, metavar="DIR", help="folder for report.md and the figures")
     parser.add_argument("--quick", action="store_true",
                         help="under a minute: fewer particles and repeats, one loop, no exploration")
-    add_stack_options(parser)
+    add_stack_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
