@@ -11,7 +11,6 @@ real-time factor).
 from __future__ import annotations
 
 import argparse
-import time
 
 
 from mbot_lab import messages as m
@@ -77,17 +76,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _replay(robot, registry) -> dict:
-    from mbot_lab.bus import Bus
+    from mbot_lab.experiments.replay import replay_through
     from mbot_lab.slam.slam_node import SlamConfig, SlamNode
 
     source = ReplaySource(PROJECT_ROOT / LOG, exclude=(m.SLAM_MAP, m.SLAM_PARTICLES, m.SLAM_POSE))
     node = SlamNode(SlamConfig(mode="slam", particles=1000), robot=robot, registry=registry)
-    bus = Bus()
-    node.attach(bus)
-    source.attach(bus)
-    start = time.perf_counter()
-    source.run()
-    node.flush()
-    wall = time.perf_counter() - start
+    wall = replay_through(source, node)
     return {"log": LOG, "particles": 1000, "scans": node.scans, "wall_s": wall,
             "realtime_factor": source.duration_s / wall}

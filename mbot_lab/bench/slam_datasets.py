@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +42,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_once(log: Path, seed: int, particles: int, registry) -> tuple[dict, object, np.ndarray]:
-    from mbot_lab.bus import Bus
+    from mbot_lab.experiments.replay import replay_through
     from mbot_lab.metrics import interpolate_trajectory, relative_pose_error, score_trajectory
     from mbot_lab.slam.slam_node import SlamNode, tuned_config
     from mbot_lab.sources.replay import ReplaySource, recorded_robot
@@ -53,13 +52,7 @@ def _run_once(log: Path, seed: int, particles: int, registry) -> tuple[dict, obj
     config = tuned_config(robot, registry, mode="slam", particles=particles, seed=seed,
                           sensor_model=None)
     node = SlamNode(config, robot=robot, registry=registry)
-    bus = Bus()
-    node.attach(bus)
-    source.attach(bus)
-    started = time.perf_counter()
-    source.run()
-    node.flush()
-    wall = time.perf_counter() - started
+    wall = replay_through(source, node)
     rows = {ch: np.array([(u, p.x, p.y, p.theta) for u, c, p in source.events if c == ch])
             for ch in (m.TRUE_POSE, m.ODOMETRY)}
     truth, estimate = rows[m.TRUE_POSE], node.poses

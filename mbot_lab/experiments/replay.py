@@ -20,7 +20,7 @@ from mbot_lab.components import REFERENCE, Registry
 from mbot_lab.config import load_robot_config
 from mbot_lab.metrics import score_trajectory
 
-__all__ = ["replay_log", "trajectory"]
+__all__ = ["replay_log", "replay_through", "trajectory"]
 
 
 
@@ -28,6 +28,18 @@ def trajectory(events, channel: str) -> np.ndarray:
     """(K, 4) [utime, x, y, θ] of a pose channel of decoded log events."""
     rows = [(u, msg.x, msg.y, msg.theta) for u, ch, msg in events if ch == channel]
     return np.array(rows, dtype=float).reshape(-1, 4)
+
+
+def replay_through(source, node) -> float:
+    """Publish every event of a replay `source` to a SLAM `node` on a bus of their own, then flush
+    the node; the wall time [s] it took."""
+    bus = Bus()
+    node.attach(bus)
+    source.attach(bus)
+    started = time.perf_counter()
+    source.run()
+    node.flush()
+    return time.perf_counter() - started
 
 
 def replay_log(log: str | Path, *, mode: str = "slam", registry: Registry = REFERENCE,
@@ -54,13 +66,7 @@ def replay_log(log: str | Path, *, mode: str = "slam", registry: Registry = REFE
                         sensor=sensor or SensorParams(), use_gyro=m.MBOT_IMU in channels,
                         publish_particles=False)
     node = SlamNode(config, robot=robot, registry=registry, grid=grid)
-    bus = Bus()
-    node.attach(bus)
-    source.attach(bus)
-    started = time.perf_counter()
-    source.run()
-    node.flush()
-    wall = time.perf_counter() - started
+    wall = replay_through(source, node)
     estimate = node.poses
     reference = trajectory(source.events, truth)
     result = {"scans": node.scans, "estimate": estimate, "truth": reference, "rmse": None,
