@@ -16,7 +16,6 @@ returned value, and the stub's line that states the rule).
 from __future__ import annotations
 
 import inspect
-import math
 from dataclasses import dataclass, field, is_dataclass, fields
 from pathlib import Path
 from typing import Any, Callable
@@ -177,10 +176,3 @@ def _same_bits(rng: np.random.Generator):
     bits = type(rng.bit_generator)()
     bits.state = rng.bit_generator.state
     return bits
-
-
-def relative(value: float | None, reference: float | None) -> float | None:
-    """value / reference, None when either is missing or the reference is 0."""
-    if value is None or reference is None or reference == 0 or not math.isfinite(reference):
-        return None
-    return value / reference

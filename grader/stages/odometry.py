@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grader.checks import Context, Outcome, check, compare_calls, differ, show, stub_rule
+from grader.checks import Context, Outcome, check, compare_calls, differ, show
 from mbot_lab.config import preset
 from mbot_lab.geometry import Pose2D
 from mbot_lab.messages import Encoders, Imu

@@ -6,14 +6,12 @@ exploration (its own, heavy stage)."""
 
 from __future__ import annotations
 
-import math
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 
-from grader.checks import Context, Outcome, check, compare_calls, differ, show
+from grader.checks import Context, Outcome, check, compare_calls, show
 from mbot_lab.paths import ASTAR
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
