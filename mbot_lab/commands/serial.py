@@ -188,10 +188,10 @@ def run_emulate(args: argparse.Namespace) -> int:
 
 
 @contextmanager
-def _stopped_by_signals(signals=(signal.SIGTERM, signal.SIGHUP)):
-    """Within: SIGTERM (kill, a service manager) and SIGHUP (the terminal closed) raise
-    KeyboardInterrupt like Ctrl-C, so the emulators stop and remove their ptys instead of dying
-    with the folders left in /tmp."""
+def _stopped_by_signals(signals=(signal.SIGINT, signal.SIGTERM, signal.SIGHUP)):
+    """Within: Ctrl-C (SIGINT), SIGTERM (kill, a service manager) and SIGHUP (the terminal closed)
+    raise KeyboardInterrupt, whatever handler a library installed before, so the emulators stop
+    and remove their ptys instead of dying with the folders left in /tmp."""
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mbot_lab.control.kinematics import wheel_travel
 from mbot_lab.experiments._sim import hold, open_sim
 from mbot_lab.messages import MBOT_MOTOR_PWM_CMD, WheelDuty
 
@@ -25,7 +26,6 @@ def calibration_sweep(world="square", seed: int = 0, *, robot=None, registry=Non
     """
     sim, bus = open_sim(world, seed=seed, robot=robot, registry=registry, noise=noise, lidar=False)
     calibration = sim.registry.load("control.calibration")
-    distances = sim.registry.load("odometry.odometry").wheel_distances
     n = int(round(1.0 / duty_step))
     duties = np.concatenate([-np.arange(n, 0, -1), np.arange(1, n + 1)]) * duty_step
     left_speeds, right_speeds = [], []
@@ -35,7 +35,7 @@ def calibration_sweep(world="square", seed: int = 0, *, robot=None, registry=Non
         ticks0, t0 = sim.encoders.read(), sim.utime
         hold(sim, bus, MBOT_MOTOR_PWM_CMD, message, hold_s / 2)
         ticks1, t1 = sim.encoders.read(), sim.utime
-        ds_left, ds_right = distances(ticks1[0] - ticks0[0], ticks1[1] - ticks0[1], sim.robot)
+        ds_left, ds_right = wheel_travel(ticks1[0] - ticks0[0], ticks1[1] - ticks0[1], sim.robot)
         left_speeds.append(ds_left / ((t1 - t0) * 1e-6))
         right_speeds.append(ds_right / ((t1 - t0) * 1e-6))
     bus.publish(MBOT_MOTOR_PWM_CMD, WheelDuty(sim.utime, 0.0, 0.0))

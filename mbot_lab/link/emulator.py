@@ -41,6 +41,7 @@ from typing import Callable
 import numpy as np
 
 from mbot_lab.config import RobotConfig
+from mbot_lab.control.kinematics import wheel_travel
 from mbot_lab.geometry import Pose2D, wrap_angle
 from mbot_lab.link import rplidar as rp
 from mbot_lab.link.topics import MessageDecoder, encode_message, table
@@ -455,8 +456,7 @@ class PicoEmulator(_Device):
 
     def _integrate_odometry(self, d_left: int, d_right: int) -> None:
         r = self.robot
-        ds_l = d_left * r.encoder_polarity_left / r.ticks_per_meter("left")
-        ds_r = d_right * r.encoder_polarity_right / r.ticks_per_meter("right")
+        ds_l, ds_r = wheel_travel(d_left, d_right, r)
         ds, dtheta = (ds_r + ds_l) / 2.0, (ds_r - ds_l) / r.wheelbase
         o = self.odometry
         heading = o.theta + dtheta / 2.0

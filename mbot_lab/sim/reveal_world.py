@@ -90,9 +90,10 @@ class RevealWorld:
         """Fraction of the free cells reachable from the start (robot radius applied) now mapped free."""
         from scipy import ndimage
 
-        from mbot_lab.planning.obstacle_distance import distance_transform
-
-        free = distance_transform(self.walls, self.map.meters_per_cell) > robot_radius
+        # free: farther than the radius from every wall cell (edt: the distance to the nearest zero;
+        # without a wall there is none, and every cell is free)
+        free = (ndimage.distance_transform_edt(~self.walls) * self.map.meters_per_cell > robot_radius
+                if self.walls.any() else np.ones_like(self.walls))
         labels, _ = ndimage.label(free)
         cx, cy = self.map.world_to_cell(self.start_xy[0], self.start_xy[1])
         reachable = labels == labels[cy, cx]

@@ -39,6 +39,7 @@ import numpy as np
 from mbot_lab.bus import Bus
 from mbot_lab.components import REFERENCE, Registry
 from mbot_lab.config import RobotConfig, preset
+from mbot_lab.errors import ComponentError
 from mbot_lab.control.calibration import Calibration, load_calibration
 from mbot_lab.geometry import Pose2D, wrap_angle
 from mbot_lab.messages import (LIDAR, MBOT_MOTOR_COMMAND, MBOT_MOTOR_PWM_CMD, MBOT_MOTOR_VEL_CMD,
@@ -175,6 +176,10 @@ class SimSource:
             self._pico_tick(utime)
         if self.lidar is not None and utime >= self._scan_start + self.lidar.period_us:
             self._scan()
+        faults = self.pico.take_faults()
+        if faults:   # the step is complete: the firmware carries on without the part
+            raise type(faults[0])(f"the simulated Pico runs without its {', '.join(self.pico.faults)}: "
+                                  f"{faults[0]}")
         return True
 
     def close(self) -> None:
@@ -195,6 +200,8 @@ class SimSource:
     @property
     def odometry_pose(self) -> Pose2D:
         """The Pico's odometry, expressed in the world frame."""
+        if self.pico.odometry is None or "odometry" in self.pico.faults:
+            raise ComponentError(f"the simulated Pico has no odometry: {self.pico.faults.get('odometry', '')}")
         return self.odometry_in_world(self.pico.odometry.pose)
 
     def odometry_in_world(self, pose: Pose2D) -> Pose2D:

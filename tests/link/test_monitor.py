@@ -45,6 +45,7 @@ def test_count_and_text_output(tmp_path, capsys):
     assert out[-1].startswith("4 messages; errors: none")
 
 
+@pytest.mark.reference
 def test_monitor_on_the_emulated_pico(capsys):
     with PicoEmulator() as pico:
         assert main(["serial", "monitor", pico.path, "--count", "6", "--json"]) == 0

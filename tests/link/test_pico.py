@@ -107,6 +107,7 @@ def test_watchdog_stops_the_robot_when_timesync_stops(pico, source):
     assert until(lambda: pico.wheel_speeds[0] > 0, source.step)
 
 
+@pytest.mark.reference
 def test_the_simulators_robot_behind_the_link():
     """Default dynamics: the simulator's firmware loop, mismatched motors with lag, encoders."""
     with PicoEmulator(RobotConfig()) as pico:
@@ -252,6 +253,7 @@ def test_loopback_url_reads_back_our_own_frames_and_does_not_republish_them():
     src.close()
 
 
+@pytest.mark.reference
 def test_legacy_firmware(tmp_path):
     with PicoEmulator(legacy=True) as pico:
         src = SerialSource(pico.path, legacy=True)

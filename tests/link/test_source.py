@@ -11,6 +11,7 @@ from mbot_lab.link.emulator import EmulatedRobot
 from mbot_lab.sources.serial import SerialSource
 
 
+@pytest.mark.reference
 def test_slam_runs_end_to_end_over_the_serial_link():
     from mbot_lab.stack import Stack
 
@@ -41,6 +42,7 @@ def test_slam_runs_end_to_end_over_the_serial_link():
             source.close()
 
 
+@pytest.mark.reference
 def test_tui_session_opens_the_emulated_ports():
     from mbot_lab.cli import build_parser
     from mbot_lab.commands.tui import build_session

@@ -33,6 +33,7 @@ def _drive(sim, bus, v, w, seconds):
         sim.step()
 
 
+@pytest.mark.reference
 def test_is_a_source_with_its_rates():
     sim, bus, seen = _attached("convex", seed=0)
     assert isinstance(sim, Source) and sim.name == "sim:convex"
@@ -53,12 +54,14 @@ def _fingerprint(seed, **kwargs):
             if channel != MBOT_MOTOR_COMMAND]
 
 
+@pytest.mark.reference
 def test_same_seed_same_bytes_other_seed_other_bytes():
     a, b = _fingerprint(7), _fingerprint(7)
     assert a == b
     assert a != _fingerprint(8)
 
 
+@pytest.mark.reference
 def test_pushing_against_a_wall_turns_the_wheels_but_not_the_robot():
     sim, bus, seen = _attached("square", seed=0, lidar=False, start_pose=Pose2D(1.2, 0.0, 0.0))
     _drive(sim, bus, 0.3, 0.0, 3.0)                       # the wall is 0.3 m ahead
@@ -71,6 +74,7 @@ def test_pushing_against_a_wall_turns_the_wheels_but_not_the_robot():
     assert sim.odometry_pose.x > stuck.x + 0.2             # odometry believes it kept going
 
 
+@pytest.mark.reference
 def test_watchdog_stops_the_motors_a_second_after_the_last_command():
     sim, bus, seen = _attached("square", seed=0, lidar=False)
     bus.publish(MBOT_MOTOR_COMMAND, MotorCommand(0, 0.2, 0.0))
@@ -83,6 +87,7 @@ def test_watchdog_stops_the_motors_a_second_after_the_last_command():
     assert sim.true_pose.distance_to(stopped) < 1e-6 and sim.pico.watchdog_stops == 1
 
 
+@pytest.mark.reference
 def test_raw_duties_bypass_the_controllers():
     sim, bus, seen = _attached("square", seed=0, lidar=False, noise=SimNoise.none())
     bus.publish(MBOT_MOTOR_PWM_CMD, WheelDuty(0, 0.5, -0.5))
@@ -104,6 +109,7 @@ def test_motor_dead_band_saturation_and_lag():
     assert motor.speed == pytest.approx(0.662 * (1 - math.exp(-1)), rel=1e-6)
 
 
+@pytest.mark.reference
 def test_gyro_is_biased_and_noisy_at_rest():
     sim, bus, seen = _attached("square", seed=3, lidar=False)
     sim.run(4.0)
@@ -114,6 +120,7 @@ def test_gyro_is_biased_and_noisy_at_rest():
     assert np.allclose([m.accel[2] for m in seen[MBOT_IMU]], 9.81, atol=0.2)
 
 
+@pytest.mark.reference
 def test_lidar_ranges_match_the_room_with_angle_sign_plus_one():
     """From (0.5, 0, 0) in the 3 m room: 1.0 m to the wall ahead, 2.0 m behind, 1.5 m to the sides."""
     sim, bus, seen = _attached("square", seed=0, noise=SimNoise.none(),
@@ -130,6 +137,7 @@ def test_lidar_ranges_match_the_room_with_angle_sign_plus_one():
     assert scan.times[-1] - scan.times[0] == pytest.approx(1e6 / 5.5, rel=0.01)
 
 
+@pytest.mark.reference
 def test_a_turning_robot_skews_its_scan():
     """Turning at 1.5 rad/s, the last beam of a revolution was taken ~0.27 rad later in heading."""
     sim, bus, seen = _attached("square", seed=0, noise=SimNoise.none(),
@@ -146,6 +154,7 @@ def test_a_turning_robot_skews_its_scan():
     assert valid.mean() > 0.99
 
 
+@pytest.mark.reference
 def test_noisy_lidar_drops_beams_and_stays_in_range():
     sim, bus, seen = _attached("convex", seed=1)
     sim.run(2.0)
@@ -164,6 +173,7 @@ def test_ground_truth_map_for_scoring():
     assert grid.free[int(cy), int(cx)]
 
 
+@pytest.mark.reference
 def test_gyrodometry_on_the_pico_follows_the_gyro_when_a_wheel_slips():
     """Spinning in place, a slipping right wheel fools the encoders, not the gyro."""
     def heading_error(gyrodometry):
@@ -177,6 +187,7 @@ def test_gyrodometry_on_the_pico_follows_the_gyro_when_a_wheel_slips():
     assert heading_error(True) < 0.02
 
 
+@pytest.mark.reference
 def test_odometry_frame_is_the_start_pose_unless_asked_for_the_world():
     start = Pose2D(-1.0, 0.5, 1.0)
     for world_odometry, first in ((False, Pose2D(0.0, 0.0, 0.0)), (True, start)):
