@@ -80,8 +80,8 @@ def hidden_grids(ctx: Context) -> Outcome:
 def movingai_optimal(ctx: Context) -> Outcome:
     """`plan_cells` on MovingAI scenarios (octile, no corner cutting): the path length must be the
     benchmark's optimum within 1e-6."""
-    from mbot_lab.planning.astar import path_length
     from mbot_lab.planning.movingai import read_map, read_scenarios
+    from mbot_lab.planning.path_check import path_length
 
     scenarios = read_scenarios(MOVINGAI / "arena.map.scen")[:: 12]
     blocked = read_map(MOVINGAI / "arena.map")
@@ -115,7 +115,7 @@ def planning_time_ratio(ctx: Context) -> Outcome:
     """Median planning time of successful attempts as a ratio to the reference's, both through the
     student boundary (same process cost), on this machine in this run."""
     student = _plan_times(ctx.registry)
-    reference = ctx.memo("plan_times", lambda: _plan_times(_reference_in_a_process(ctx, "planning.astar")))
+    reference = ctx.reference_time("plan_times", lambda: _plan_times(_reference_in_a_process(ctx, "planning.astar")))
     ratio = student["successful"] / reference["successful"] if student["successful"] and reference["successful"] else None
     limit = ctx.threshold or 20.0
     return Outcome(ratio is not None and ratio <= limit, ratio, 1.0,
@@ -138,32 +138,38 @@ def _reference_in_a_process(ctx: Context, component: str):
 @check("planning.pruning", "prune_rules")
 def prune_rules(ctx: Context) -> Outcome:
     """Prune the reference's unpruned paths of the maze cases: same first and last pose, fewer
-    poses, every segment in free space."""
-    from dataclasses import replace
-
-    from mbot_lab.planning.astar import Planner, PlannerParams
-    from mbot_lab.planning.botlab_cases import read_cases
+    poses, every segment in free space (the path rules' own test, `PathJudge`)."""
+    from mbot_lab.planning.path_check import PathJudge
 
     grid = OccupancyGrid.read(Path(ASTAR) / "maze.map")
-    planner = Planner(grid, replace(PlannerParams(), prune=False))
-    checked = 0
-    for case in read_cases("maze"):
-        result = planner.plan(case.start, case.goal)
-        if not result.ok:
-            continue
-        pruned = ctx.student.prune_path(result.poses, planner.blocked, grid)
-        checked += 1
-        if not np.allclose(pruned[0, :2], result.poses[0, :2]) or not np.allclose(pruned[-1, :2], result.poses[-1, :2]):
+    maze = ctx.memo("maze_paths", lambda: _unpruned_paths(grid, ctx.reference_of("planning.astar")))
+    blocked = maze["blocked"]
+    judge = PathJudge(grid, blocked, np.ones(blocked.shape))
+    for poses in maze["paths"]:
+        pruned = ctx.student.prune_path(poses, blocked, grid)
+        if not np.allclose(pruned[0, :2], poses[0, :2]) or not np.allclose(pruned[-1, :2], poses[-1, :2]):
             return Outcome(False, "ends moved", None, "prune_path must keep the first and the last pose")
-        if len(pruned) >= len(result.poses) and len(result.poses) > 2:
-            return Outcome(False, f"{len(pruned)} of {len(result.poses)} poses", None,
-                           "prune_path removed no pose from a path of "
-                           f"{len(result.poses)} cells")
-        for a, b in zip(pruned[:-1], pruned[1:]):
-            if not ctx.reference.segment_is_clear(a[:2], b[:2], planner.blocked, grid):
-                return Outcome(False, "cuts through a wall", None,
-                               f"prune_path joined {show(a[:2])} to {show(b[:2])} across a blocked cell")
+        if len(pruned) >= len(poses) and len(poses) > 2:
+            return Outcome(False, f"{len(pruned)} of {len(poses)} poses", None,
+                           f"prune_path removed no pose from a path of {len(poses)} cells")
+        k = judge.first_blocked_segment(pruned)
+        if k is not None:
+            return Outcome(False, "cuts through a wall", None, f"prune_path joined {show(pruned[k, :2])} "
+                           f"to {show(pruned[min(k + 1, len(pruned) - 1), :2])} across a blocked cell")
+    checked = len(maze["paths"])
     return Outcome(True, f"{checked} paths", None, f"{checked} maze paths pruned within the rules")
+
+
+def _unpruned_paths(grid, astar) -> dict:
+    """The reference planner's (`astar`) unpruned paths of the maze cases, and its blocked cells."""
+    from dataclasses import replace
+
+    from mbot_lab.planning.astar import PlannerParams
+    from mbot_lab.planning.botlab_cases import read_cases
+
+    planner = astar.Planner(grid, replace(PlannerParams(), prune=False))
+    results = [planner.plan(case.start, case.goal) for case in read_cases("maze")]
+    return {"blocked": planner.blocked, "paths": [r.poses for r in results if r.ok]}
 
 
 @check("planning.pruning", "segment_is_clear")

@@ -1,19 +1,24 @@
-"""Planning benchmark: MovingAI optimality and speed, and `plan_cells` side by side with known planners.
+"""Planning benchmark: MovingAI optimality and speed, and the planner side by side with known planners.
 
-``mbot-lab bench planning [--movingai DIR] [--repeats N] [--json]`` prints JSON with:
+``mbot-lab bench planning [--movingai DIR] [--repeats N] [--student planning.astar] [--json]``
+prints JSON with:
 
 - ``movingai``: per map, the scenarios run, how many returned a path of the optimal length (within
-  1e-3 of the .scen value), the worst error, and the median / max time of `plan_cells`'s search
-  (`mbot_lab.planning.jps.CellSearch`, its per-grid index prepared once per map).
-- ``peers``: the BotLab A* cases (robot radius 0.1 m applied as blocked cells) planned by
-  `plan_cells` and by tcod's Pathfinder on a CustomGraph, networkx.astar_path and the plain heapq A*
-  of the reference (`mbot_lab.planning.astar.a_star`),
-  all with the same semantics (8-connected, octile, no corner cutting). Every planner gets its
-  per-grid preparation done once before timing (our precomputed index, tcod's graph, networkx's
-  graph); those times are reported apart as ``setup_ms``, and ``cold_median_found_ms`` adds them to
-  every query (a new map for every plan). Per planner: the median time over the
-  cases with a path and over the cases without, per-grid medians, the failed-case times, and the
-  ratios to ours. Peers that are not installed (``pip install mbot-lab[bench]``) are skipped.
+  1e-3 of the .scen value), the worst error, and the median / max time of a plan. The planner is
+  the registry's (``planning.astar``): a `Planner` per map on the map's blocked cells (1 m cells,
+  no wall cost, no pruning), prepared once (`Planner.prepare`, the course's setMap) outside the
+  timing, then ``plan`` per scenario; its cells are the path.
+- ``peers``: the BotLab A* cases (robot radius 0.1 m applied as blocked cells, with the registry's
+  obstacle distances) planned by the registry's `Planner` (no wall cost, no pruning: the shortest
+  path, the peers' semantics) and by tcod's Pathfinder on a CustomGraph, networkx.astar_path and
+  the plain heapq A* of the planner module when it has one (the reference's `a_star`), all with
+  the same semantics (8-connected, octile, no corner cutting). Every planner gets its per-grid
+  preparation done once before timing (the planner's `prepare`, tcod's graph, networkx's graph);
+  those times are reported apart as ``setup_ms``, and ``cold_median_found_ms`` adds them to every
+  query (a new map for every plan). Per planner: the median time over the cases with a path and
+  over the cases without, per-grid medians, the failed-case times, and the ratios to ours. Peers
+  that are not installed (``pip install mbot-lab[bench]``) are skipped.
+- ``components``: which code ran (the reference, or the student's with ``--student``).
 """
 
 from __future__ import annotations
@@ -23,19 +28,26 @@ import gc
 import math
 import statistics
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from mbot_lab.commands._options import number, print_json
+from mbot_lab.commands._options import PLANNING, add_student_options, components, number, print_json, \
+    registry_from_args
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import ASTAR, MOVINGAI
-from mbot_lab.planning.astar import a_star
-from mbot_lab.planning.grid_graph import MOVES, SQRT2, octile_distance
+from mbot_lab.planning.path_check import path_length
 
 NAME = "planning"
 HELP = "A* optimality (MovingAI) and speed against peers"
+USES = PLANNING
 
+SQRT2 = math.sqrt(2.0)
+#: The 8 moves (Δrow, Δcol) of the grid the peers search: the straight ones, then the diagonals.
+MOVES = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1))
+#: The planner's settings for the benchmark: the shortest path (no wall cost), cells only.
+SHORTEST = dict(wall_weight=0.0, prune=False)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -49,24 +61,54 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="timed runs per case for networkx and the heapq A*")
     parser.add_argument("--no-peers", action="store_true", help="skip the peer comparison")
     parser.add_argument("--json", action="store_true", help="JSON output (the default; kept for symmetry)")
+    add_student_options(parser, uses=USES)
 
 
 def run(args: argparse.Namespace) -> int:
-    out = {"movingai": movingai_benchmark(Path(args.movingai))}
+    registry = registry_from_args(args)
+    out = {"movingai": movingai_benchmark(Path(args.movingai), registry=registry)}
     if not args.no_peers:
-        out["peers"] = peer_benchmark(Path(args.astar), args.repeats, args.slow_repeats)
+        out["peers"] = peer_benchmark(Path(args.astar), args.repeats, args.slow_repeats, registry=registry)
+    out["components"] = components(args, registry)
     print_json(out)
     return 0
+
+
+def _octile(a, b) -> float:
+    """The octile distance between cells a and b (row, col): max(|Δr|, |Δc|) + (√2 − 1)·min(|Δr|, |Δc|)."""
+    dr, dc = abs(a[0] - b[0]), abs(a[1] - b[1])
+    return max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
+
+
+class _Ours:
+    """The registry's planner on one grid, prepared once: ``(start, goal)`` cells → its cell path
+    (M, 2) (row, col), or None."""
+
+    name = "ours"
+
+    def __init__(self, astar, grid, distances: np.ndarray, robot_radius: float, registry):
+        self.grid = grid
+        params = replace(astar.PlannerParams(robot_radius=robot_radius), **SHORTEST)
+        self.planner = astar.Planner(grid, params, distances=distances, registry=registry)
+        self.planner.prepare()   # the per-grid preparation (the course's setMap)
+
+    def __call__(self, start, goal):
+        # the cells' centres [m]: the planner plans between the cells that contain them
+        result = self.planner.plan(self.grid.cell_to_world(start[1], start[0]),
+                                   self.grid.cell_to_world(goal[1], goal[0]))
+        return result.cells if result.ok else None
 
 
 # -- MovingAI ------------------------------------------------------------------------------------
 
 
-def movingai_benchmark(folder: Path, tolerance: float = 1e-3) -> dict:
-    from mbot_lab.planning.astar import path_length
-    from mbot_lab.planning.jps import CellSearch
+def movingai_benchmark(folder: Path, tolerance: float = 1e-3, registry=None) -> dict:
+    from mbot_lab.components import REFERENCE
     from mbot_lab.planning.movingai import read_map, read_scenarios
+    from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
+    registry = registry or REFERENCE
+    astar = registry.load("planning.astar")
     scen_files = sorted(folder.glob("*.scen"))
     if not scen_files:
         raise MbotLabError(f"{folder}: no MovingAI .scen files")
@@ -75,12 +117,15 @@ def movingai_benchmark(folder: Path, tolerance: float = 1e-3) -> dict:
     for scen in scen_files:
         scenarios = read_scenarios(scen)
         for name in sorted({s.map_name for s in scenarios}):
-            search = CellSearch(read_map(folder / name))   # the per-grid index, outside the timing
-            search.tables
+            blocked = read_map(folder / name)
+            # 1 m cells; obstacle distances 0 on the map's blocked cells and ∞ elsewhere, so that
+            # with a 0.5 m radius the planner blocks exactly the map's cells
+            grid = OccupancyGrid(np.where(blocked, 100, -100).astype(np.int8), 0.0, 0.0, 1.0)
+            ours = _Ours(astar, grid, np.where(blocked, 0.0, np.inf), 0.5, registry)   # outside the timing
             times, errors, failures = [], [], []
             for s in (s for s in scenarios if s.map_name == name):
                 t0 = time.perf_counter()
-                path = search.path(s.start, s.goal)
+                path = ours(s.start, s.goal)
                 times.append(time.perf_counter() - t0)
                 length = path_length(path) if path is not None else math.inf
                 errors.append(abs(length - s.optimal))
@@ -100,20 +145,23 @@ def movingai_benchmark(folder: Path, tolerance: float = 1e-3) -> dict:
 # -- peers -----------------------------------------------------------------------------------------
 
 
-def botlab_cell_cases(folder: Path, robot_radius: float = 0.1):
-    """Per BotLab grid: the blocked cells (obstacle distance ≤ radius) and the cases as cells.
+def botlab_cell_cases(folder: Path, robot_radius: float = 0.1, registry=None):
+    """Per BotLab grid: the grid, its obstacle distances (the registry's), the blocked cells
+    (obstacle distance ≤ radius) and the cases as cells.
 
     A case whose start or goal lies outside the grid has no cell problem and is left out (the
     planner in metres answers it before any search).
     """
+    from mbot_lab.components import REFERENCE
     from mbot_lab.planning.botlab_cases import GRIDS, grid_path, read_cases
-    from mbot_lab.planning.obstacle_distance import obstacle_distances
     from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
+    distance = (registry or REFERENCE).load("planning.obstacle_distance")
     out = []
     for name in GRIDS:
         grid = OccupancyGrid.read(grid_path(name, folder))
-        blocked = obstacle_distances(grid) <= robot_radius
+        distances = np.asarray(distance.obstacle_distances(grid), dtype=float)
+        blocked = distances <= robot_radius
         cases = []
         for case in read_cases(name, folder):
             cells = []
@@ -122,7 +170,7 @@ def botlab_cell_cases(folder: Path, robot_radius: float = 0.1):
                 cells.append((cy, cx) if grid.contains(cx, cy) else None)
             if None not in cells:
                 cases.append((case.number, cells[0], cells[1], case.should_exist))
-        out.append((name, blocked, cases))
+        out.append((name, grid, distances, blocked, cases))
     return out
 
 
@@ -187,33 +235,22 @@ class _Networkx:
             return None
 
         try:
-            return self._nx.astar_path(self.graph, start, goal, heuristic=octile_distance,
-                                       weight="weight")
+            return self._nx.astar_path(self.graph, start, goal, heuristic=_octile, weight="weight")
         except self._nx.NetworkXNoPath:
             return None
 
 
 class _Heapq:
+    """The planner module's plain heapq A*, ``a_star(blocked, start, goal)``."""
+
     name = "heapq"
 
-    def __init__(self, blocked):
+    def __init__(self, blocked, a_star):
         self.blocked = blocked
+        self.a_star = a_star
 
     def __call__(self, start, goal):
-        return a_star(self.blocked, start, goal)
-
-
-class _Ours:
-    name = "ours"
-
-    def __init__(self, blocked):
-        from mbot_lab.planning.jps import CellSearch
-
-        self.search = CellSearch(blocked)   # the per-grid index: components and jump tables
-        self.search.tables
-
-    def __call__(self, start, goal):
-        return self.search.path(start, goal)
+        return self.a_star(self.blocked, start, goal)
 
 
 def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
@@ -225,8 +262,17 @@ def _shift(a: np.ndarray, dr: int, dc: int) -> np.ndarray:
     return out
 
 
-def available_peers() -> dict:
-    peers = {"heapq": _Heapq}
+def available_peers(astar=None) -> dict:
+    """The peers this installation can run: {name: its constructor, taking the blocked cells}.
+    heapq when the planner module `astar` (default the reference's) has the plain A* ``a_star``;
+    tcod and networkx when they are installed."""
+    if astar is None:
+        from mbot_lab.components import REFERENCE
+
+        astar = REFERENCE.load("planning.astar")
+    peers = {}
+    if callable(getattr(astar, "a_star", None)):
+        peers["heapq"] = lambda blocked: _Heapq(blocked, astar.a_star)
     try:
         import tcod.path  # noqa: F401
         peers["tcod"] = _Tcod
@@ -240,24 +286,27 @@ def available_peers() -> dict:
     return peers
 
 
-def peer_benchmark(folder: Path, repeats: int = 7, slow_repeats: int = 1) -> dict:
-    from mbot_lab.planning.astar import path_length
+def peer_benchmark(folder: Path, repeats: int = 7, slow_repeats: int = 1, registry=None) -> dict:
+    from mbot_lab.components import REFERENCE
 
-    peers = available_peers()
+    registry = registry or REFERENCE
+    astar = registry.load("planning.astar")
+    peers = available_peers(astar)
     names = ["ours"] + [n for n in ("tcod", "networkx", "heapq") if n in peers]
-    missing = [n for n in ("tcod", "networkx") if n not in peers]
+    missing = [n for n in ("tcod", "networkx", "heapq") if n not in peers]
     times = {n: {} for n in names}       # name -> {(grid, case): median seconds}
     setup = {n: {} for n in names}
     lengths = {n: {} for n in names}
     exists = {}
     free_ends = set()
-    for grid, blocked, cases in botlab_cell_cases(folder):
+    for grid, occupancy, distances, blocked, cases in botlab_cell_cases(folder, registry=registry):
         runner = None
         for name in names:
             runner = None
             gc.collect()   # freeing the previous peer's graph (networkx: ~1 s) is not this one's setup
             t0 = time.perf_counter()
-            runner = _Ours(blocked) if name == "ours" else peers[name](blocked)
+            runner = (_Ours(astar, occupancy, distances, 0.1, registry) if name == "ours"
+                      else peers[name](blocked))
             setup[name][grid] = (time.perf_counter() - t0) * 1e3
             n_rep = repeats if name in ("ours", "tcod") else slow_repeats
             for number, s, g, should in cases:

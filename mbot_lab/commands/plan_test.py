@@ -3,7 +3,8 @@
 A case passes when the planner finds a path exactly when the case says one exists, and the path
 keeps the rules of `mbot_lab.planning.path_check`: it starts at the start and ends at the goal,
 stays in free space (the robot radius, 0.1 m, from obstacles), its cells are a connected path
-without cut corners, and it costs the optimum. Each case is planned --repeats times; the report's
+without cut corners, and it costs the optimum (a case whose optimum is not known is not held to
+it, and says so). Each case is planned --repeats times; the report's
 two timing tables (successful and failed attempts: min, mean, max, median, std in µs per grid) are
 printed. The map's preparation (obstacle distances, cost graph: the course's setMap) is timed
 apart. The experiment is `mbot_lab.experiments.plan_test`.

@@ -2,10 +2,13 @@
 
 ``run_tests`` plans each case `repeats` times with the registry's planner and checks the last
 result against the case (a path exactly when one should exist) and the rules of
-`mbot_lab.planning.path_check`, measured with the reference planner on the same grid (never the
-planner's own distances or costs). Timings go to the report's two tables (Tables VI and VII:
-successful and failed attempts, min/mean/max/median/std µs per grid); the map's preparation
-(the course's ``setMap``) is timed apart.
+`mbot_lab.planning.path_check`, judged with a `PathJudge` of the grid: the reference planner's
+measures (`PathJudge.from_reference`, never the planner's own distances or costs), or judges
+given in `judges` (recorded ones, `PathJudge.from_record`, where the reference is not shipped).
+A case whose optimal cost the judge does not know is not held to it, and its row says so. Timings
+go to the report's two tables (Tables VI and VII: successful and failed attempts,
+min/mean/max/median/std µs per grid); the map's preparation (the course's ``setMap``) is timed
+apart.
 """
 
 from __future__ import annotations
@@ -13,23 +16,32 @@ from __future__ import annotations
 import statistics
 import time
 from pathlib import Path
+from typing import Mapping
+
+import numpy as np
 
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import ASTAR
+from mbot_lab.planning.path_check import PathJudge, path_length
 
-__all__ = ["run_tests", "format_report"]
+__all__ = ["run_tests", "format_report", "record_judges"]
 
 
 def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radius: float = 0.1,
-              wall_weight: float | None = None, registry=None, keep_paths: bool = False) -> dict:
-    """Run the cases; returns {"passed", "total", "cases", "successful", "failed", "setup_ms"}.
-    With `keep_paths` each case also holds its "path" ((N, 3) poses, empty when none was found)."""
-    from dataclasses import replace
+              wall_weight: float | None = None, registry=None, keep_paths: bool = False,
+              judges: Mapping[str, PathJudge] | None = None) -> dict:
+    """Run the cases; returns {"passed", "total", "cases", "successful", "failed", "setup_ms",
+    "optimality_unchecked"}. With `keep_paths` each case also holds its "path" ((N, 3) poses,
+    empty when none was found).
 
+    Args:
+        judges: {grid name: PathJudge} for the grids of `folder` to judge with these (made on the
+            same map with the same planner parameters). Any other grid is judged by
+            `PathJudge.from_reference`, or, where the reference planner is not shipped, by the
+            judge recorded beside the grid (`record_judges`: ``NAME_judge.npz``).
+    """
     from mbot_lab.components import REFERENCE
-    from mbot_lab.planning import astar as reference_astar
     from mbot_lab.planning.botlab_cases import GRIDS, grid_path, read_cases
-    from mbot_lab.planning.path_check import path_problem
     from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
     registry = registry or REFERENCE
@@ -43,15 +55,13 @@ def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radiu
         raise MbotLabError(f"unknown grid {unknown[0]!r}; grids: {', '.join(available)}")
     if repeats < 1:
         raise MbotLabError("--repeats must be at least 1")
-    params = astar.PlannerParams(robot_radius=robot_radius)
-    if wall_weight is not None:
-        params = replace(params, wall_weight=wall_weight)
+    params = _params(astar.PlannerParams, robot_radius, wall_weight)
     cases_out, ok_times, fail_times, setup = [], {}, {}, {}
     for name in grids:
         grid = OccupancyGrid.read(grid_path(name, folder))
         cases = read_cases(name, folder)
-        # the rules are measured with the reference planner, never with the planner's own
-        checker = reference_astar.Planner(grid, params)
+        # the rules are measured with the judge's measures, never with the planner's own
+        judge = _judge(name, grid, params, judges, folder)
         t0 = time.perf_counter()
         planner = astar.Planner(grid, params, registry=registry)
         if hasattr(planner, "prepare"):
@@ -64,7 +74,8 @@ def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radiu
                 result = planner.plan(case.start, case.goal)
                 samples.append(time.perf_counter() - t0)
             found = bool(result.ok)
-            problem = path_problem(result, checker, case.start, case.goal) if found else None
+            verdict = judge.verdict(result, case.start, case.goal) if found else None
+            problem = verdict.problem if verdict else None
             passed = found == case.should_exist and problem is None
             (ok_times if found else fail_times).setdefault(name, []).extend(samples)
             cases_out.append({
@@ -72,7 +83,11 @@ def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radiu
                 "goal": list(case.goal), "should_exist": case.should_exist, "found": found,
                 "reason": result.reason, "problem": problem, "passed": passed,
                 "poses": int(len(result.poses)) if found else 0,
-                "length_m": _length(result.poses) if found else None,
+                "length_m": path_length(result.poses) if found else None,
+                "cost_m": verdict.cost if verdict else None,
+                "optimum_m": verdict.optimum if verdict else None,
+                # a path that kept the other rules but whose optimal cost the judge does not know
+                "optimality_checked": None if not verdict or verdict.problem else verdict.optimality_checked,
                 "median_us": statistics.median(samples) * 1e6,
             })
             if keep_paths:
@@ -80,13 +95,79 @@ def run_tests(grids=None, *, repeats: int = 5, folder: Path = ASTAR, robot_radiu
     return {"passed": sum(c["passed"] for c in cases_out), "total": len(cases_out),
             "robot_radius": robot_radius, "repeats": repeats, "wall_weight": params.wall_weight,
             "successful": _table(ok_times, grids), "failed": _table(fail_times, grids),
-            "setup_ms": setup, "cases": cases_out}
+            "setup_ms": setup, "cases": cases_out,
+            "optimality_unchecked": sum(c["optimality_checked"] is False for c in cases_out)}
 
 
-def _length(poses) -> float:
-    import numpy as np
+#: The planner settings a judge's measures depend on (blocked cells, wall multipliers, optima).
+JUDGED_PARAMS = ("robot_radius", "unknown_is_blocked", "safe_distance", "wall_weight", "wall_exponent")
 
-    return float(np.hypot(*np.diff(poses[:, :2], axis=0).T).sum())
+
+#: A recorded judge of grid NAME is NAME + this, beside NAME.map and NAME_poses.txt.
+JUDGE_SUFFIX = "_judge.npz"
+#: the components whose reference measures the path rules (a student edition that withholds one
+#: ships the judges recorded by `record_judges`)
+JUDGE_COMPONENTS = ("planning.astar", "planning.obstacle_distance")
+
+
+def record_judges(folder: Path = ASTAR, out: Path | None = None, *, robot_radius: float = 0.1,
+                  wall_weight: float | None = None) -> list[Path]:
+    """Write the reference's judge of every grid of `folder` (the BotLab grids by default), with
+    the optima of its cases, to `out` (default `folder`) as NAME_judge.npz: what `run_tests`
+    judges with where the reference planner is not shipped. Returns the files written."""
+    from mbot_lab.planning.astar import PlannerParams
+    from mbot_lab.planning.botlab_cases import GRIDS, grid_path, read_cases
+    from mbot_lab.slam.occupancy_grid import OccupancyGrid
+
+    folder = Path(folder)
+    out = Path(out) if out is not None else folder
+    params = _params(PlannerParams, robot_radius, wall_weight)
+    names = GRIDS if folder == Path(ASTAR) else tuple(sorted(
+        p.stem for p in folder.glob("*.map") if (folder / f"{p.stem}_poses.txt").exists()))
+    written = []
+    for name in names:
+        grid = OccupancyGrid.read(grid_path(name, folder))
+        judge = PathJudge.from_reference(grid, params).recorded(read_cases(name, folder))
+        judge.save(out / f"{name}{JUDGE_SUFFIX}")
+        written.append(out / f"{name}{JUDGE_SUFFIX}")
+    return written
+
+
+def _params(planner_params, robot_radius: float, wall_weight: float | None):
+    """The planner settings of a run: the defaults with this robot radius and wall weight."""
+    from dataclasses import replace
+
+    params = planner_params(robot_radius=robot_radius)
+    return params if wall_weight is None else replace(params, wall_weight=wall_weight)
+
+
+def _judge(name: str, grid, params, judges, folder: Path) -> PathJudge:
+    """The judge of grid `name`: the one given, else the reference's measures, else (an edition
+    without the reference planner) the one recorded beside the grid; a given or recorded judge
+    must fit the map and the run's parameters."""
+    from mbot_lab.edition import is_withheld
+
+    judge = (judges or {}).get(name)
+    if judge is None:
+        if not any(is_withheld(c) for c in JUDGE_COMPONENTS):
+            return PathJudge.from_reference(grid, params)
+        # no reference planner in this edition: the measures recorded when it was built
+        recorded = folder / f"{name}{JUDGE_SUFFIX}"
+        if not recorded.exists():
+            raise MbotLabError(f"grid {name!r} has no recorded judge ({recorded.name}), and this "
+                               "edition has no reference planner to measure the path rules with")
+        judge = PathJudge.load(recorded)
+    g = judge.grid
+    if (g.cells.shape != grid.cells.shape or not np.array_equal(g.cells, grid.cells)
+            or (g.origin_x, g.origin_y, g.meters_per_cell) != (grid.origin_x, grid.origin_y, grid.meters_per_cell)):
+        raise MbotLabError(f"the judge given for grid {name!r} was measured on another map")
+    if judge.params is not None:
+        for field in JUDGED_PARAMS:
+            mine, theirs = getattr(params, field), getattr(judge.params, field)
+            if mine != theirs:
+                raise MbotLabError(f"the judge given for grid {name!r} was measured with {field} = "
+                                   f"{theirs}; this run uses {mine}")
+    return judge
 
 
 def _table(times: dict, grids) -> dict:
@@ -105,8 +186,9 @@ def format_report(report: dict) -> str:
         mark = "PASS" if c["passed"] else "FAIL"
         what = (f"path of {c['poses']} poses, {c['length_m']:.2f} m" if c["found"]
                 else f"no path ({c['reason']})")
+        unknown = "; optimal cost unknown, not checked" if c.get("optimality_checked") is False else ""
         lines.append(f"{mark} {c['grid']:>6} #{c['case']}  expect {'path' if c['should_exist'] else 'none':4}"
-                     f"  {what}{'' if not c['problem'] else ': the path ' + c['problem']}")
+                     f"  {what}{'' if not c['problem'] else ': the path ' + c['problem']}{unknown}")
     for title, key in (("Successful planning attempts", "successful"),
                        ("Failed planning attempts", "failed")):
         lines += ["", f"{title} (µs)",
@@ -117,6 +199,8 @@ def format_report(report: dict) -> str:
             else:
                 lines.append(f"{name:>8} {row['attempts']:>4} {row['min']:>10.1f} {row['mean']:>10.1f} "
                              f"{row['max']:>10.1f} {row['median']:>10.1f} {row['std']:>10.1f}")
+    unchecked = report.get("optimality_unchecked", 0)
     lines += ["", "map preparation (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in report["setup_ms"].items()),
-              f"{report['passed']}/{report['total']} cases passed"]
+              f"{report['passed']}/{report['total']} cases passed"
+              + (f" ({unchecked} not checked for the optimal cost, which is unknown)" if unchecked else "")]
     return "\n".join(lines)

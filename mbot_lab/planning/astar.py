@@ -52,6 +52,7 @@ import numpy as np
 from mbot_lab.planning.grid_graph import MOVES, SQRT2, graph_path, grid_graph, octile_distance
 from mbot_lab.planning.jps import CellSearch
 from mbot_lab.planning.obstacle_distance import obstacle_distances
+from mbot_lab.planning.path_check import path_length
 from mbot_lab.planning.pruning import PruneParams, segment_is_clear
 
 # The component's interface (its stub has the same); the helpers below it are shared utilities.
@@ -119,16 +120,6 @@ class PlanResult:
     @property
     def message(self) -> str:
         return REASON_TEXT.get(self.reason, self.reason)
-
-
-def path_length(cells) -> float:
-    """Length of a cell path in cells (1 per straight step, √2 per diagonal step)."""
-    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-    if len(cells) < 2:
-        return 0.0
-    steps = np.abs(np.diff(cells, axis=0))
-    diagonal = (steps[:, 0] == 1) & (steps[:, 1] == 1)
-    return float(np.count_nonzero(diagonal) * SQRT2 + np.count_nonzero(~diagonal))
 
 
 def blocked_cells(grid, distances: np.ndarray | None = None,

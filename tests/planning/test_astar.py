@@ -10,10 +10,11 @@ from mbot_lab.paths import MOVINGAI
 from mbot_lab.planning import astar
 from mbot_lab.planning.astar import (GOAL_BLOCKED, GOAL_OUTSIDE, START_BLOCKED, START_OUTSIDE,
                                      UNREACHABLE, PlannerParams, Planner, path_is_safe,
-                                     path_length, plan, plan_cells)
+                                     plan, plan_cells)
 from mbot_lab.planning.grid_graph import grid_graph, octile_distance
 from mbot_lab.planning.movingai import read_map, read_scenarios
 from mbot_lab.planning.obstacle_distance import obstacle_distances
+from mbot_lab.planning.path_check import path_length
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
 

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from mbot_lab.paths import MOVINGAI
-from mbot_lab.planning.astar import OK, Planner, PlannerParams, a_star, path_length
+from mbot_lab.planning.astar import OK, Planner, PlannerParams, a_star
 from mbot_lab.planning.botlab_cases import GRIDS, grid_path, read_cases
 from mbot_lab.planning.jps import CellSearch
 from mbot_lab.planning.movingai import read_map, read_scenarios
+from mbot_lab.planning.path_check import path_length
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
 UNPRUNED = PlannerParams(prune=False)
