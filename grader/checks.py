@@ -53,6 +53,9 @@ class Context:
         seed: the seed of this check's random inputs.
         cases: the hidden cases folder (None: none given).
         cache: results shared by the checks of one grading run (reference figures).
+        tape: in a student edition, the reference's recorded answers (`grader.recorded.Tape`):
+            ``reference``, ``memo`` and ``reference_time`` answer from it; while an edition is
+            built, they record into it.
     """
 
     stage: str
@@ -62,21 +65,40 @@ class Context:
     seed: int = 0
     cases: Path | None = None
     cache: dict = field(default_factory=dict)
+    tape: Any = None
 
     @property
     def reference(self):
+        """The reference module of the stage's component (trusted, in this process; in an
+        edition, its recorded answers)."""
+        if self.tape is not None:
+            return self.tape.reference
+        return self.reference_of(self.stage)
+
+    def reference_of(self, component: str):
+        """The reference module of `component` (another stage's, for the inputs a check needs;
+        compute such inputs inside `memo`, so that an edition has them recorded)."""
         from mbot_lab.components import reference_module
 
-        return reference_module(self.stage)
+        return reference_module(component)
 
     def rng(self, salt: int = 0) -> np.random.Generator:
         return np.random.default_rng([self.seed, salt])
 
     def memo(self, key, compute: Callable[[], Any]) -> Any:
         """A reference figure computed once per grading run."""
+        if self.tape is not None:
+            return self.tape.memoized(key, compute)
         if key not in self.cache:
             self.cache[key] = compute()
         return self.cache[key]
+
+    def reference_time(self, key: str, compute: Callable[[], Any]) -> Any:
+        """A reference timing (numbers in seconds or ms), computed once per grading run; in an
+        edition, the recorded one scaled to this machine (`grader.recorded`)."""
+        if self.tape is not None:
+            return self.tape.reference_time(key, compute)
+        return self.memo(("time", key), compute)
 
 
 def check(stage: str, name: str):

@@ -12,6 +12,7 @@ computed here, from values the student's code returned; nothing it prints or wri
 from __future__ import annotations
 
 import math
+import re
 import tempfile
 import time
 from pathlib import Path
@@ -22,10 +23,14 @@ import numpy as np
 from grader.checks import CHECKS, Context, Outcome
 from grader.rubric import Rubric, load_rubric
 from mbot_lab.boundary.sandbox import Limits, describe
-from mbot_lab.components import Registry
+from grader.recorded import TIMED
+from mbot_lab.components import Registry, reference_module
+from mbot_lab.edition import is_withheld
 from mbot_lab.errors import MbotLabError, StubNotImplemented
 
 __all__ = ["grade_submission", "grader_limits", "plain"]
+
+_STUB = re.compile(r"([a-z_]+\.[a-z_]+) is still the stub")
 
 
 def grader_limits(rubric: Rubric) -> Limits:
@@ -54,9 +59,19 @@ def plain(value: Any) -> Any:
 
 
 def _run_check(fn: Callable[[Context], Outcome], ctx: Context) -> Outcome:
+    from grader.recorded import NotRecorded
+
     try:
         return fn(ctx)
+    except NotRecorded as exc:
+        return Outcome(True, None, None, str(exc), skipped=True)
     except StubNotImplemented as exc:
+        other = _STUB.search(str(exc))
+        if other and other.group(1) != ctx.stage:
+            # in a student edition every withheld component is the student's: a stage's system
+            # check needs the others written first
+            return Outcome(True, None, None, f"skipped until {other.group(1)} is written: this check "
+                           f"runs it too ({exc})", skipped=True)
         return Outcome(False, "not implemented", None, f"not implemented: {exc}")
     except MbotLabError as exc:
         return Outcome(False, "failed", None, str(exc))
@@ -81,6 +96,7 @@ def grade_submission(submission: Path, *, rubric: Rubric | None = None,
     seed = int(rubric.limits.get("seed", 0))
     cache: dict = {}
     out: dict[str, dict] = {}
+    seconds = None
     with tempfile.TemporaryDirectory(prefix="mbot-lab-grade-") as scratch:
         for name in names:
             stage = rubric.stage(name)
@@ -102,13 +118,24 @@ def grade_submission(submission: Path, *, rubric: Rubric | None = None,
             except MbotLabError as exc:
                 problem = str(exc)
             checks = []
+            tapes = None
+            if is_withheld(name):
+                from grader.recorded import load_tapes, machine_seconds
+
+                if seconds is None and any(r.id in TIMED for r in stage.checks):
+                    seconds = machine_seconds()
+                tapes = load_tapes(name, reference_module(name), seconds=seconds)
             for rule in stage.checks:
                 if not hidden and rule.visibility != "visible":
                     continue
                 if problem is not None:
                     outcome = Outcome(False, "failed", None, problem)
+                elif tapes is not None and rule.id not in tapes:
+                    outcome = Outcome(True, None, None, "runs only in the instructor's grader (the "
+                                      "reference's answers to it are not part of this edition)", skipped=True)
                 else:
-                    ctx = Context(name, student, registry, rule.threshold, seed, cases, cache)
+                    ctx = Context(name, student, registry, rule.threshold, seed, cases, cache,
+                                  tape=tapes.get(rule.id) if tapes is not None else None)
                     outcome = _run_check(CHECKS[name][rule.id], ctx)
                     student = registry.load(name)   # a fresh process after a failure
                 fraction = outcome.fraction if outcome.fraction is not None else float(outcome.passed)
@@ -120,7 +147,8 @@ def grade_submission(submission: Path, *, rubric: Rubric | None = None,
                     "name": rule.name, "id": rule.id, "score": round(points * fraction, 6),
                     "max_score": points, "passed": bool(outcome.passed), "value": outcome.value,
                     "threshold": rule.threshold, "reference": outcome.reference,
-                    "feedback": feedback, "visibility": rule.visibility, "tags": [name]}))
+                    "feedback": feedback, "visibility": rule.visibility, "tags": [name],
+                    "skipped": bool(outcome.skipped)}))
             registry.close()
             printed = output.read_text(errors="replace")[:2000] if output.exists() else ""
             out[name] = {"title": stage.title, "score": round(sum(c["score"] for c in checks), 6),

@@ -63,7 +63,9 @@ def _points(score: float, max_score: float) -> str:
 
 
 def verdict(check: Mapping[str, Any]) -> str:
-    """"pass", "partial" (some points but not passed) or "FAIL"."""
+    """"pass", "skip" (does not apply to this run), "partial" (some points but not passed) or "FAIL"."""
+    if check.get("skipped"):
+        return "skip"
     if check.get("passed"):
         return "pass"
     return "partial" if (check.get("score") or 0) > 0 else "FAIL"
@@ -94,7 +96,7 @@ def table(result: Mapping[str, Any], *, feedback: bool = True, width: int = WIDT
                  _points(check["score"], check["max_score"])), _COLUMNS)] + [verdict(check)]
             lines.append(_clip(check["name"], name_width).ljust(name_width)
                          + "".join(f" {c:>{w}}" for c, (_, w) in zip(cells, _COLUMNS)))
-            if feedback and not check.get("passed") and check.get("feedback"):
+            if feedback and (check.get("skipped") or not check.get("passed")) and check.get("feedback"):
                 notes += _wrap(f"{check['name']}: {check['feedback']}", width, "  ")
         lines += notes
     lines += ["", f"total {_points(result['score'], result['max_score'])}"

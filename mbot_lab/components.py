@@ -29,6 +29,7 @@ from typing import Any, Iterable, Mapping
 
 import assignments
 from mbot_lab.config import read_toml
+from mbot_lab.edition import WITHHELD, is_withheld
 from mbot_lab.boundary.guard import failure, guarded, short_path
 from mbot_lab.errors import ComponentError, ConfigError
 
@@ -125,6 +126,10 @@ class Registry:
         return cls(frozenset(chosen), Path(submission).resolve() if submission else None, isolation=isolation,
                    timeouts=timeouts)
 
+    def __post_init__(self) -> None:
+        # a student edition has no reference for its withheld components: the student's runs
+        object.__setattr__(self, "student", frozenset(self.student) | WITHHELD)
+
     def is_student(self, name: str) -> bool:
         return name in self.student
 
@@ -205,6 +210,9 @@ def _read_project_file(path: Path) -> tuple[dict[str, str], str | None, dict[str
         _check_name(name)
         if value not in ("student", "reference"):
             raise ConfigError(f"{path}: [components] {name} must be \"student\" or \"reference\"")
+        if value == "reference" and is_withheld(name):
+            raise ConfigError(f"{path}: [components] {name} cannot be \"reference\": its reference is not "
+                              "part of this edition (your version always runs)")
     timeouts = data.get("timeouts", {})
     if not isinstance(timeouts, dict):
         raise ConfigError(f"{path}: timeouts must be a table of component = seconds")

@@ -70,6 +70,7 @@ def test_truncated_log_is_a_warning_not_a_failure(tmp_path):
     assert "are not a complete event" in data["warnings"][0]
 
 
+@pytest.mark.reference
 def test_an_unfilled_stub_is_one_sentence_naming_component_file_and_function(pristine_stubs):
     from mbot_lab.paths import DRIVE_SQUARE_LOG
 

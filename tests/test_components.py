@@ -13,8 +13,10 @@ COMPONENTS = component_names()
 
 
 def _parameters(fn):
-    """Names, kinds and defaults of a callable's parameters (annotations may be spelled differently)."""
-    return [(p.name, p.kind, repr(p.default)) for p in inspect.signature(fn).parameters.values()]
+    """Names, kinds and defaults of a callable's parameters (annotations may be spelled differently;
+    a class default is its name: a student edition's stub defaults to the student's own PID)."""
+    return [(p.name, p.kind, p.default.__qualname__ if inspect.isclass(p.default) else repr(p.default))
+            for p in inspect.signature(fn).parameters.values()]
 
 
 def _signatures(obj):
@@ -98,6 +100,7 @@ def test_submission_that_does_not_import_is_a_clear_error(tmp_path):
         Registry.from_spec(name, submission=tmp_path).load(name)
 
 
+@pytest.mark.reference
 def test_reference_is_the_default_and_all_selects_every_component():
     assert Registry().load(COMPONENTS[0]) is reference_module(COMPONENTS[0])
     assert Registry.from_spec("all").student == frozenset(COMPONENTS)
@@ -108,6 +111,7 @@ def test_unknown_component_is_refused():
         Registry.from_spec("slam.teleport")
 
 
+@pytest.mark.reference
 def test_project_file_components_table(tmp_path):
     name = COMPONENTS[0]
     project = tmp_path / "mbot-lab.toml"

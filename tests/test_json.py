@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from mbot_lab.cli import build_parser, main
 from mbot_lab.commands._options import to_json
@@ -80,6 +81,7 @@ def _cheap_json_runs(tmp_path) -> dict:
         ("bench", "tui"): ["--no-terminal"],
         ("calibrate",): ["--step", "0.5", "--hold", "0.2", "--out", str(tmp_path / "cal.toml")],
         ("drive-square",): ["--size", "0.25", "--loops", "1"],
+        ("edition",): ["student", str(tmp_path / "edition"), "--withhold", "slam.resampling", "--no-git"],
         ("log", "info"): [str(CONVEX_LOG)],
         ("plan",): [str(ASTAR / "maze.map"), "--start", "0", "0", "--goal", "-1.4", "1.9"],
         ("plan-test",): ["empty", "--repeats", "1"],
@@ -90,6 +92,7 @@ def _cheap_json_runs(tmp_path) -> dict:
     }
 
 
+@pytest.mark.reference
 def test_every_command_json_is_strict(tmp_path, capsys):
     runs = _cheap_json_runs(tmp_path)
     assert _json_commands() == set(runs)
@@ -105,6 +108,7 @@ def test_every_command_json_is_strict(tmp_path, capsys):
             assert isinstance(strict_loads(out), dict), path
 
 
+@pytest.mark.reference
 def test_replay_without_overlapping_truth_says_why_rmse_is_null(tmp_path, capsys):
     """TRUE_POSE only before the first scan: nothing to score against (this used to end in a
     TypeError inside the time alignment)."""
@@ -123,6 +127,7 @@ def test_replay_without_overlapping_truth_says_why_rmse_is_null(tmp_path, capsys
     assert "not scored: no TRUE_POSE poses overlap the estimate" in capsys.readouterr().out
 
 
+@pytest.mark.reference
 def test_replay_without_the_truth_channel_says_so(tmp_path, capsys):
     log = tmp_path / "no_truth.log"
     with LogWriter(log) as writer:

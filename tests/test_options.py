@@ -89,6 +89,7 @@ def _tui_session(argv, capsys):
     return 0
 
 
+@pytest.mark.reference
 def test_zero_negative_nan_and_inf_in_every_numeric_option(tmp_path, capsys):
     cheap = _cheap(tmp_path)
     accepted, refused = [], []

@@ -39,6 +39,7 @@ def _argv(path, extra, tmp_path):
     return argv + ["--out", str(tmp_path / "cal.toml")] if path == ("calibrate",) else argv
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("path", list(RUNS), ids=" ".join)
 def test_each_stack_command_names_the_students_components(path, submission, tmp_path, capsys,
                                                           monkeypatch):
@@ -60,6 +61,7 @@ def test_each_stack_command_names_the_students_components(path, submission, tmp_
     assert out.count(expected) == 1
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("path", [("plan",), ("step-test",)], ids=" ".join)
 def test_the_reference_alone_prints_no_components_line_and_reports_every_used_one(path, tmp_path,
                                                                                   capsys):
@@ -71,6 +73,7 @@ def test_the_reference_alone_prints_no_components_line_and_reports_every_used_on
     assert used in kinds and set(kinds.values()) == {"reference"}
 
 
+@pytest.mark.reference
 def test_student_all_names_only_the_components_the_command_runs(submission, capsys, monkeypatch):
     monkeypatch.chdir(submission.parent)
     extra, _, _ = RUNS[("plan",)]
@@ -85,9 +88,10 @@ def test_student_all_names_only_the_components_the_command_runs(submission, caps
 STACK_COMMANDS = [("replay", str(CONVEX_LOG)), ("plan", str(ASTAR / "maze.map"), "--start", "0", "0",
                                                 "--goal", "1", "1"),
                   ("plan-test",), ("sim",), ("drive-square",), ("calibrate",), ("step-test", "--wheel", "1"),
-                  ("tui",), ("bench", "slam"), ("bench", "exploration")]
+                  ("tui",), ("bench", "slam"), ("bench", "exploration"), ("bench", "planning", "--no-peers")]
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("argv", STACK_COMMANDS, ids=lambda a: " ".join(a[:2]))
 def test_submission_without_a_student_component_is_an_error_that_says_how_to_pick(
         argv, tmp_path, capsys, monkeypatch):
@@ -99,6 +103,7 @@ def test_submission_without_a_student_component_is_an_error_that_says_how_to_pic
         "table in mbot-lab.toml (NAME = \"student\")\n")
 
 
+@pytest.mark.reference
 def test_a_components_table_in_the_project_file_picks_them_for_submission(submission, capsys,
                                                                           monkeypatch):
     monkeypatch.chdir(submission.parent)
@@ -121,7 +126,8 @@ def test_every_command_with_student_declares_the_components_it_uses():
 
     declared = dict(walk(build_parser()))
     assert {("replay",), ("plan",), ("plan-test",), ("sim",), ("drive-square",), ("calibrate",),
-            ("step-test",), ("tui",), ("bench", "slam"), ("bench", "exploration")} <= set(declared)
+            ("step-test",), ("tui",), ("bench", "slam"), ("bench", "exploration"),
+            ("bench", "planning")} <= set(declared)
     for path, uses in declared.items():
         if path in (("check",), ("grade",), ("bench", "grade")):
             continue  # these grade components one by one, they do not run a stack

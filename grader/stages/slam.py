@@ -265,7 +265,7 @@ def update_time_ratio(ctx: Context) -> Outcome:
     counts = (100, 300, 500, 1000)
     student = UpdateTiming(ctx.registry)
     mine = {n: student.median_ms(n, 9) for n in counts}
-    reference = ctx.memo("filter_times", lambda: {
+    reference = ctx.reference_time("filter_times", lambda: {
         n: UpdateTiming(_reference_in_a_process(ctx, "slam.particle_filter")).median_ms(n, 9)
         for n in counts})
     ratio = max(mine[n] / reference[n] for n in counts)

@@ -102,7 +102,7 @@ def registry_from_args(args: argparse.Namespace, *, uses: tuple[str, ...] | None
     """
     registry = Registry.from_spec(getattr(args, "student", None), getattr(args, "submission", None),
                                   isolation="in-process" if getattr(args, "in_process", False) else "process")
-    if getattr(args, "submission", None) and not registry.student:
+    if getattr(args, "submission", None) and not registry.student:  # (an edition's are never empty)
         raise ConfigError(f"--submission {args.submission} names the student's files but no component "
                           "is the student's: pick them with --student NAME[,NAME] (or --student all), "
                           "or a [components] table in mbot-lab.toml (NAME = \"student\")")

@@ -62,7 +62,11 @@ def run(args: argparse.Namespace) -> int:
         raise MbotLabError(f"{cases}: the hidden cases must be a directory")
     if args.make_autograder:
         from grader.autograder import make_bundle
+        from mbot_lab.edition import WITHHELD
 
+        if WITHHELD:
+            raise MbotLabError("this is a student edition: build the autograder from the full package, "
+                               "which holds the references its hidden checks compare with")
         if args.submissions:
             raise MbotLabError("--make-autograder builds the bundle and grades nothing; "
                                "give it no submission")

@@ -131,8 +131,11 @@ def _timing(update_timing, registry: Registry, s: Settings) -> dict:
     the same boundary as the student's components, as the grader times it), and a particle
     cloud (300 particles after one update) for the figure."""
     from mbot_lab.components import reference_behind_boundary
+    from mbot_lab.edition import is_withheld
 
     timed = sorted(set(TIMED_COMPONENTS) & registry.student)
+    if any(is_withheld(c) for c in timed):
+        return _time_both(update_timing(registry, seed=s.seed), _RecordedTiming(), s)
     with tempfile.TemporaryDirectory(prefix="mbot-lab-reference-") as root:
         twin = reference_behind_boundary(timed, root, registry) if timed else REFERENCE
         try:
@@ -140,6 +143,19 @@ def _timing(update_timing, registry: Registry, s: Settings) -> dict:
         finally:
             if timed:
                 twin.close()
+
+
+class _RecordedTiming:
+    """The reference's update times in a student edition: recorded when it was built, scaled to
+    this machine (`grader.recorded`)."""
+
+    def __init__(self):
+        from grader.recorded import recorded_time
+
+        self.ms = recorded_time("slam.particle_filter", "update_time_ratio", "filter_times")
+
+    def median_ms(self, n: int, repeats: int = 9) -> float:
+        return float(self.ms[n])
 
 
 def _time_both(student, reference, s: Settings) -> dict:

@@ -16,6 +16,9 @@ import pytest
 
 from mbot_lab.components import Registry, reference_module
 
+# student files that wrap the reference's own functions: the full package only
+pytestmark = pytest.mark.reference
+
 LOG = Path(__file__).resolve().parents[1] / "data" / "logs" / "sweep_drive_square_10mx10m_5cm.log"
 
 ACTION_HEADER = """

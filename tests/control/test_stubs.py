@@ -1,11 +1,10 @@
-"""The stubs of this area expose the reference's names and signatures, and say what to write."""
+"""The stubs of this area expose the reference's names, and say what to write."""
 
 import importlib
-import inspect
 
 import pytest
 
-from mbot_lab.components import Registry, public_api
+from mbot_lab.components import Registry
 from mbot_lab.config import preset
 from mbot_lab.errors import StubNotImplemented
 from mbot_lab.messages import Encoders
@@ -15,19 +14,11 @@ COMPONENTS = ["control.pid", "control.calibration", "control.wheel_speed", "cont
 
 
 @pytest.mark.parametrize("name", COMPONENTS)
-def test_stub_matches_reference(name):
+def test_stub_exports_what_the_reference_exports_in_its_order(name):
+    """(Each name's signature is held to the reference's in tests/test_components.py.)"""
     reference = importlib.import_module(f"mbot_lab.{name}")
     stub = importlib.import_module(f"assignments.{name}")
     assert list(stub.__all__) == list(reference.__all__)
-    for attr, obj in public_api(reference).items():
-        theirs = getattr(stub, attr)
-        if inspect.isfunction(obj):
-            assert inspect.signature(theirs) == inspect.signature(obj), attr
-        elif inspect.isclass(obj):
-            for method, fn in vars(obj).items():
-                if inspect.isfunction(fn) and (not method.startswith("_") or method == "__init__"):
-                    assert inspect.signature(getattr(theirs, method)) == inspect.signature(fn), \
-                        f"{attr}.{method}"
 
 
 def test_unfilled_stub_names_the_file_to_write(pristine_stubs):

@@ -10,6 +10,7 @@ from mbot_lab.experiments.drive_square import drive_square
 from mbot_lab.sim.routes import route_path
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_drive_square_closes_within_3cm_and_5deg_while_odometry_drifts(seed):
     result = drive_square(seed=seed)
@@ -27,6 +28,7 @@ def test_route_headings_point_along_the_next_leg():
     assert path[2, 2] == pytest.approx(3.1416, abs=1e-4)
 
 
+@pytest.mark.reference
 def test_drive_route_records_a_log_with_every_channel(tmp_path):
     log = tmp_path / "route.log"
     result = drive_route("obstacles", seed=0, duration_s=6.0, record=log)
@@ -38,6 +40,7 @@ def test_drive_route_records_a_log_with_every_channel(tmp_path):
     assert channels["TRUE_POSE"].rate_hz == pytest.approx(100, rel=0.02)
 
 
+@pytest.mark.reference
 def test_commands_print_json(tmp_path, capsys):
     import json
 
@@ -70,6 +73,7 @@ def test_commands_print_json(tmp_path, capsys):
     assert "unknown world" in capsys.readouterr().err
 
 
+@pytest.mark.reference
 def test_logs_carry_the_gyro_in_the_firmwares_deg_per_s(tmp_path):
     from mbot_lab.bus import Bus
     from mbot_lab.logs.codec import decode, decode_lcm
@@ -90,6 +94,7 @@ def test_logs_carry_the_gyro_in_the_firmwares_deg_per_s(tmp_path):
     assert stack.gyro[2] == pytest.approx(1.0, abs=0.1)         # rad/s in the stack
 
 
+@pytest.mark.reference
 def test_drive_square_gyrodometry_and_calibration_reach_the_simulated_pico(tmp_path, capsys):
     """Both options used to be parsed and dropped: the same seed must now drive differently."""
     import json
@@ -113,6 +118,7 @@ def test_drive_square_gyrodometry_and_calibration_reach_the_simulated_pico(tmp_p
     assert calibrated["odometry_drift_m"] != nominal["odometry_drift_m"]
 
 
+@pytest.mark.reference
 def test_a_world_without_a_route_stands_still_or_is_refused(capsys):
     still = drive_route("maze", seed=0, duration_s=2.0, still=True, lidar=False)
     assert still["drive"] == "still" and still["laps"] == 0 and still["waypoint"] is None

@@ -60,8 +60,10 @@ def test_grade_json_gradescope_and_junit(fake_core, tmp_path, capsys):
     (["grade", "{tmp}/alice", "{tmp}/bob"], "2 submissions: give --out DIR"),
     (["grade", "{tmp}/alice", "{tmp}/bob", "--out", "{tmp}/o", "--junit", "{tmp}/j.xml"],
      "--gradescope and --junit take one"),
-    (["grade", "{tmp}/alice", "--make-autograder", "{tmp}/a.zip"], "give it no submission"),
-    (["grade", "--make-autograder", "{tmp}/a.tar"], "is a .zip file"),
+    # (the autograder is built from the full package: an edition refuses it first)
+    pytest.param(["grade", "{tmp}/alice", "--make-autograder", "{tmp}/a.zip"], "give it no submission",
+                 marks=pytest.mark.reference),
+    pytest.param(["grade", "--make-autograder", "{tmp}/a.tar"], "is a .zip file", marks=pytest.mark.reference),
     (["check", "slam.nope", "--submission", "{tmp}/alice"], "nothing to check for 'slam.nope'"),
     (["check", "--submission", "{tmp}/nowhere"], "no such directory"),
 ])
@@ -137,6 +139,7 @@ def test_check_defaults_to_assignments_in_this_directory(fake_core, tmp_path, mo
     assert fake_core[0]["submission"] == tmp_path / "assignments"
 
 
+@pytest.mark.reference
 def test_make_autograder_bundles_the_scripts_rubric_cases_and_project(fake_core, tmp_path, capsys):
     cases = tmp_path / "hidden"
     (cases / "astar").mkdir(parents=True)

@@ -61,6 +61,7 @@ def stubs(tmp_path_factory):
     return target
 
 
+@pytest.mark.reference
 def test_the_reference_scores_full_marks_and_the_stubs_zero(reference, stubs, tmp_path):
     done = _cli("grade", reference, "--stages", STAGES, "--json", "--junit", tmp_path / "j.xml")
     assert done.returncode == 0, done.stderr
@@ -77,6 +78,7 @@ def test_the_reference_scores_full_marks_and_the_stubs_zero(reference, stubs, tm
         assert "not implemented" in test["output"] and file in test["output"]
 
 
+@pytest.mark.reference
 def test_check_says_pass_or_fail_and_exits_0_or_1(reference, stubs):
     done = _cli("check", "control.pid", "--submission", reference)
     assert done.returncode == 0, done.stderr
@@ -86,6 +88,7 @@ def test_check_says_pass_or_fail_and_exits_0_or_1(reference, stubs):
     assert "FAIL" in done.stdout and "not implemented" in done.stdout
 
 
+@pytest.mark.reference
 def test_a_batch_in_two_jobs_with_a_bad_archive_and_a_resume(reference, stubs, tmp_path):
     batch = tmp_path / "class"
     shutil.copytree(reference, batch / "alice")
@@ -134,6 +137,7 @@ def _run_autograder(root: Path, python: str = sys.executable) -> dict:
     return json.loads((root / "results" / "results.json").read_text())
 
 
+@pytest.mark.reference
 @pytest.mark.skipif(shutil.which("unzip") is None, reason="unzip is not installed")
 def test_the_autograder_bundle_grades_as_gradescope_runs_it(reference, stubs, tmp_path):
     root = _bundle(tmp_path, stubs)
@@ -150,6 +154,7 @@ def test_the_autograder_bundle_grades_as_gradescope_runs_it(reference, stubs, tm
 
 
 @pytest.mark.skipif(shutil.which("unzip") is None, reason="unzip is not installed")
+@pytest.mark.reference
 def test_run_autograder_always_writes_a_results_json(stubs, tmp_path):
     root = _bundle(tmp_path, stubs)
     crash = tmp_path / "crash"

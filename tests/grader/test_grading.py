@@ -16,6 +16,9 @@ from grader.core import grade_submission
 from grader.rubric import load_rubric
 from mbot_lab.components import component_names, reference_module
 
+# the reference's own score, and mutants made from its source: the full package only
+pytestmark = pytest.mark.reference
+
 QUICK_STAGES = [s for s in load_rubric().stages if s != "planning.exploration"]
 
 

@@ -74,6 +74,7 @@ def cut_short(data):
     del data[end - 100:end]
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("damage", [impossible_count, cut_short])
 def test_a_damaged_lidar_payload_is_named_by_log_info_and_skipped_by_replay(tmp_path, capsys, damage):
     path = damaged_copy(tmp_path, damage)
@@ -112,6 +113,7 @@ def test_the_healthy_log_is_called_healthy(capsys):
 
 # -- 100 flipped bytes in the middle --------------------------------------------------------------
 
+@pytest.mark.reference
 def test_flipped_bytes_in_the_middle_lose_only_the_events_they_hit(tmp_path, capsys):
     start = EVENTS[len(EVENTS) // 2].offset
 
@@ -146,6 +148,7 @@ def test_flipped_bytes_in_the_middle_lose_only_the_events_they_hit(tmp_path, cap
 
 # -- NaN and inf poses ----------------------------------------------------------------------------
 
+@pytest.mark.reference
 def test_non_finite_odometry_is_skipped_with_a_count(tmp_path, capsys):
     odometry = [e for e in EVENTS if e.channel == m.ODOMETRY][100:150]
 
@@ -177,6 +180,7 @@ def test_a_log_without_lidar_is_refused_by_replay(tmp_path, capsys):
     assert status == 2 and err == f"mbot-lab: {path} has no LIDAR messages to replay\n"
 
 
+@pytest.mark.reference
 def test_a_log_without_odometry_names_the_source_it_falls_back_to(tmp_path, capsys):
     path = rewritten(tmp_path, lambda e: e.channel != m.ODOMETRY)
     sentence = (f"{path} has no ODOMETRY messages: the action model integrates MBOT_ENCODERS with "
@@ -218,6 +222,7 @@ def robot_moved(prev_odometry, odometry, params=ActionParams()):
 '''
 
 
+@pytest.mark.reference
 def test_a_run_that_stops_part_way_keeps_what_it_computed(tmp_path, capsys):
     submission = tmp_path / "submission"
     (submission / "slam").mkdir(parents=True)

@@ -40,6 +40,7 @@ def quick_report(tmp_path_factory):
     return status, out
 
 
+@pytest.mark.reference
 def test_quick_report_on_the_reference_writes_the_seven_tables(quick_report, capsys):
     status, out = quick_report
     assert status == 0
@@ -57,6 +58,7 @@ def test_quick_report_on_the_reference_writes_the_seven_tables(quick_report, cap
     assert "| maze |" in text.split("**Table VI.")[1]
 
 
+@pytest.mark.reference
 def test_quick_report_writes_each_figure_as_png_and_svg_and_links_it(quick_report):
     status, out = quick_report
     text = (out / "report.md").read_text()
@@ -68,6 +70,7 @@ def test_quick_report_writes_each_figure_as_png_and_svg_and_links_it(quick_repor
     assert "Explored small-dungeon map: not run" in text
 
 
+@pytest.mark.reference
 def test_quick_report_on_a_submission_names_the_students_components(tmp_path):
     """The reference's A* copied into a submission, run behind the student boundary: the report
     says whose code ran and still has its seven tables."""

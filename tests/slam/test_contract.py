@@ -38,6 +38,7 @@ def test_an_unfilled_stub_is_reported_as_a_sentence(pristine_stubs):
         module.low_variance_resample(np.zeros((3, 3)), np.ones(3), np.random.default_rng(0))
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("name", SLAM)
 def test_a_filled_in_component_is_used_through_the_registry(tmp_path, name):
     """A submission that is the reference's source runs the SLAM node to the same trajectory."""

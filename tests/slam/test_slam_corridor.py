@@ -59,6 +59,7 @@ def _drive(seed, sensor, make_map, duration_s=75.0):
     return np.hypot(poses[:, 1] - x, poses[:, 2] - y), travelled
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("make_map, max_error, rms_error", [
     (lambda world: world.unknown_map(), 0.03, 0.01),        # measured 0.019 / 0.005 m
     (_aligned_map, 0.07, 0.05),     # measured 0.042 / 0.032 m (the endpoint model: 0.30 / 0.22 m)

@@ -30,6 +30,7 @@ def freiburg_start(tmp_path_factory):
     return path
 
 
+@pytest.mark.reference
 def test_replay_with_no_flags_holds_the_building(freiburg_start, tmp_path, capsys):
     tum = tmp_path / "fr.tum"
     assert main(["replay", str(freiburg_start), "--json", "--particles", "300",

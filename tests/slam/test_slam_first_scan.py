@@ -2,6 +2,7 @@
 the revolution (there is no previous scan pose to interpolate from)."""
 
 import numpy as np
+import pytest
 
 from mbot_lab import messages as m
 from mbot_lab.bus import Bus
@@ -50,6 +51,7 @@ def _wall_offsets(grid):
     return np.abs(np.maximum(np.abs(x), np.abs(y)) - HALF_SIDE)
 
 
+@pytest.mark.reference
 def test_the_first_scan_of_a_turning_robot_lands_on_the_walls():
     for mode in ("slam", "mapping"):
         offsets = _wall_offsets(_first_scan_map(mode))

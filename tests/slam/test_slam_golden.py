@@ -44,6 +44,7 @@ def _truth(source, channel):
     return np.array([(u, p.x, p.y, p.theta) for u, c, p in source.events if c == channel])
 
 
+@pytest.mark.reference
 def test_full_slam_beats_the_staff_slam_against_motion_capture(square):
     true_pose, staff = _truth(square, m.TRUE_POSE), _truth(square, m.SLAM_POSE)
     staff_score = score_trajectory(staff, true_pose).aligned.position
@@ -59,12 +60,14 @@ def test_full_slam_beats_the_staff_slam_against_motion_capture(square):
     assert vs_staff.aligned.position < 0.7 * odometry     # SLAM corrects odometry (~0.068 m)
 
 
+@pytest.mark.reference
 def test_mapping_mode_scores_the_staff_slam(square):
     node = _run(square, "mapping")
     score = score_trajectory(node.poses, _truth(square, m.TRUE_POSE))
     assert abs(score.aligned.position - 0.066) < 0.003
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("mode", ["localization", "slam"])
 def test_stationary_robot_stays_at_its_start(mode):
     source = ReplaySource(CONVEX_LOG, exclude=(m.SLAM_MAP, m.SLAM_PARTICLES, m.SLAM_POSE))
@@ -76,6 +79,7 @@ def test_stationary_robot_stays_at_its_start(mode):
     assert np.abs(poses[:, 3]).max() <= 0.01
 
 
+@pytest.mark.reference
 def test_slam_from_encoders_and_gyro_alone(square):
     """Without the log's ODOMETRY: ticks + gyro through the odometry.gyrodometry component."""
     node = SlamNode(SlamConfig(mode="slam", particles=300, seed=0, publish_particles=False,

@@ -28,6 +28,7 @@ def recording(tmp_path_factory):
     return ReplaySource(path)
 
 
+@pytest.mark.reference
 def test_full_slam_in_the_obstacles_world(recording):
     truth = np.array([(u, p.x, p.y, p.theta) for u, c, p in recording.events if c == m.TRUE_POSE])
     first_scan = next(u for u, c, _ in recording.events if c == m.LIDAR)

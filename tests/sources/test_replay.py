@@ -72,6 +72,7 @@ def test_seek_advance_and_progress_on_a_course_log():
     assert lidar == 125
 
 
+@pytest.mark.reference
 def test_replay_command_json(tmp_path):
     out = tmp_path / "out"
     result = subprocess.run([sys.executable, "-m", "mbot_lab.cli", "replay", str(CONVEX_LOG), "--mode",

@@ -39,6 +39,7 @@ def test_starts_on_the_default_world_and_quits_cleanly():
     asyncio.run(scenario())
 
 
+@pytest.mark.reference
 def test_drive_keys_move_the_simulated_robot():
     app, runner = make_app()
 
@@ -63,6 +64,7 @@ def test_drive_keys_move_the_simulated_robot():
     asyncio.run(scenario())
 
 
+@pytest.mark.reference
 def test_goal_click_plans_a_path_and_the_robot_drives_it():
     app, runner = make_app()
 
@@ -101,6 +103,7 @@ BROKEN = {
 }
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("submission", [None, *BROKEN])
 def test_a_student_stub_that_raises_is_shown_and_the_app_keeps_running(tmp_path, monkeypatch,
                                                                        pristine_stubs, submission):
@@ -155,6 +158,7 @@ def test_help_screen_lists_the_keys():
     asyncio.run(scenario())
 
 
+@pytest.mark.reference
 def test_replay_pauses_changes_speed_and_seeks():
     from mbot_lab.paths import DRIVE_SQUARE_LOG
 
@@ -195,6 +199,7 @@ def test_a_narrow_terminal_gives_the_map_the_whole_width_and_plots_toggle():
     asyncio.run(scenario())
 
 
+@pytest.mark.reference
 def test_m_cycles_the_slam_modes_and_r_records_a_log(tmp_path):
     from mbot_lab.logs.info import summarize
 

@@ -4,6 +4,8 @@ pane, what it skipped and what it does instead. Logs are made in tmp_path from t
 import asyncio
 import struct
 
+import pytest
+
 from mbot_lab import messages as m
 from mbot_lab.cli import build_parser
 from mbot_lab.commands.tui import build_session
@@ -43,6 +45,7 @@ def replay_and_read_the_pane(log, seconds: float) -> tuple[str, list[str]]:
     return asyncio.run(scenario()), errors
 
 
+@pytest.mark.reference
 def test_a_damaged_lidar_payload_is_said_in_the_log_pane_and_the_replay_goes_on(tmp_path):
     scan = [e for e in EVENTS if e.channel == m.LIDAR][10]  # 2 s into the log
     data = bytearray(DRIVE_SQUARE_LOG.read_bytes())
@@ -73,6 +76,7 @@ def test_a_log_without_lidar_says_so(tmp_path):
     assert errors == []
 
 
+@pytest.mark.reference
 def test_a_log_without_odometry_names_the_fallback(tmp_path):
     log = _without(tmp_path, m.ODOMETRY)
     text, errors = replay_and_read_the_pane(log, 1.0)

@@ -15,6 +15,7 @@ def _app():
     return MbotLabApp(runner, autostart=False, fps=10)
 
 
+@pytest.mark.reference
 @pytest.mark.parametrize("size", [(80, 24), (160, 48)], ids=["80x24", "160x48"])
 def test_default_world_after_a_drive(snap_compare, size):
     app = _app()

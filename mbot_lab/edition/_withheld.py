@@ -1,0 +1,3 @@
+"""The components whose reference implementation this edition leaves out (see `mbot_lab.edition`)."""
+
+WITHHELD: frozenset[str] = frozenset()
