@@ -9,7 +9,9 @@ Formats:
            corrected poses on TRUE_POSE, and the lidar's description on SENSOR_DESCRIPTION (preset
            radish-sick), so the replay needs no flags.
 
-Malformed lines are skipped, counted and reported with their line numbers.
+Malformed lines are skipped, counted and reported with their line numbers. Stamps that run
+backwards in the file's order (or are 0) are re-timed so that the replay sees the file's order,
+and counted.
 """
 
 from __future__ import annotations
@@ -47,13 +49,17 @@ def run(args: argparse.Namespace) -> int:
               "scans": len(log.scans), "odometry": len(log.odometry), "true_poses": len(log.truth),
               "beams": len(log.scans[0]), "max_range": log.max_range,
               "duration_s": (log.scans[-1].utime - log.scans[0].utime) / 1e6,
-              "malformed_lines": len(malformed), "malformed": malformed}
+              "malformed_lines": len(malformed), "malformed": malformed,
+              "retimed_stamps": log.retimed, "missing_stamps": log.missing}
     if args.json:
         print_json(result)
         return 0
     print(f"{out}: {result['scans']} scans of {result['beams']} beams, {result['odometry']} odometry "
           f"and {result['true_poses']} corrected poses over {result['duration_s']:.0f} s "
           f"({events} events)")
+    if log.retimed or log.missing:
+        print(f"  re-timed {log.retimed} stamp(s) that ran backwards in the file's order and "
+              f"{log.missing} missing (0); the file's order is kept")
     if malformed:
         shown = ", ".join(f"{d['line']}" for d in malformed[:SHOWN_LINES])
         more = f" and {len(malformed) - SHOWN_LINES} more" if len(malformed) > SHOWN_LINES else ""

@@ -17,6 +17,13 @@ A CARMEN log (plain or gzipped) is lines of ``KEYWORD fields…``; the ones used
   ``PARAM robot_front_laser_max r`` — the maximum range; readings at or above it are no return.
 
 Beam k of n points at θ_k = (k − (n − 1)/2) · π/n (n beams of π/n each, centred on the heading).
+The file's order is the order of events: each FLASER's odometry is the ODOM lines before it. The
+stamps do not always agree (Intel: scans stamped up to 0.9 s after the odometry that follows them,
+re-anchoring ODOM lines stamped 0, 10 ms ties between lines that moved), and a replay orders by
+stamp, so the stamps are repaired in file order (`monotonic_utimes`): the longest non-decreasing
+run is kept, every other stamp is re-timed on the line between its kept neighbours, and ties are
+spread 1 µs apart.
+
 A SENSOR_DESCRIPTION message at the start of the output says all that (preset ``radish-sick``), so
 the replay needs no flags. Comments (``#``), other keywords (NEFF, RLASER, TRUEPOS, SYNC …) are
 skipped; a malformed line is counted and reported with its line number, and the rest is kept.
@@ -24,9 +31,10 @@ skipped; a malformed line is counted and reported with its line number, and the 
 
 from __future__ import annotations
 
+import bisect
 import gzip
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +43,7 @@ from mbot_lab import messages as m
 from mbot_lab.errors import LogFormatError
 from mbot_lab.geometry import Pose2D
 
-__all__ = ["CarmenLog", "read_carmen", "write_lcm", "DEFAULT_MAX_RANGE"]
+__all__ = ["CarmenLog", "read_carmen", "write_lcm", "monotonic_utimes", "DEFAULT_MAX_RANGE"]
 
 DEFAULT_MAX_RANGE = 80.0  # [m] a SICK LMS's maximum; CARMEN writes no return as 81.9
 PRESET = "radish-sick"
@@ -47,7 +55,8 @@ class CarmenLog:
 
     scans, truth, odometry: lists of LidarScan, Pose2D (corrected laser poses at the scans), Pose2D
     (raw odometry); max_range [m]; laser_offset (x, y, θ) in the robot frame; malformed: (line
-    number, reason) of every line that could not be read."""
+    number, reason) of every line that could not be read; retimed: stamps that ran backwards in
+    file order, and missing: stamps of 0, both re-timed (`monotonic_utimes`)."""
 
     scans: list = field(default_factory=list)
     truth: list = field(default_factory=list)
@@ -55,6 +64,8 @@ class CarmenLog:
     max_range: float = DEFAULT_MAX_RANGE
     laser_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     malformed: list[tuple[int, str]] = field(default_factory=list)
+    retimed: int = 0
+    missing: int = 0
 
     @property
     def field_of_view(self) -> float:
@@ -83,6 +94,39 @@ def beam_angles(n: int) -> np.ndarray:
     return (np.arange(n) - (n - 1) / 2.0) * (math.pi / n)
 
 
+def monotonic_utimes(utimes, missing=None) -> tuple[np.ndarray, int]:
+    """Stamps in file order made strictly increasing, and how many were out of order.
+
+    The longest non-decreasing subsequence of the stamps (leaving out the `missing` ones, a bool
+    mask) is kept; every other stamp is re-timed by linear interpolation between its kept
+    neighbours (by position in the file), and then t_i ← max(t_i, t_{i−1} + 1 µs).
+    """
+    t = np.asarray(utimes, dtype=np.int64)
+    known = np.ones(t.shape, bool) if missing is None else ~np.asarray(missing, bool)
+    candidates = np.flatnonzero(known)
+    tails: list[int] = []          # tails[k]: the smallest last stamp of a run of length k + 1
+    ends: list[int] = []           # its position
+    parent = np.full(t.shape, -1, dtype=np.int64)
+    for i in candidates:
+        k = bisect.bisect_right(tails, int(t[i]))
+        parent[i] = ends[k - 1] if k else -1
+        if k == len(tails):
+            tails.append(int(t[i]))
+            ends.append(int(i))
+        else:
+            tails[k], ends[k] = int(t[i]), int(i)
+    kept = []
+    i = ends[-1] if ends else -1
+    while i >= 0:
+        kept.append(i)
+        i = int(parent[i])
+    kept = np.array(kept[::-1], dtype=np.int64)
+    positions = np.arange(t.shape[0])
+    out = np.round(np.interp(positions, kept, t[kept])).astype(np.int64) if kept.size else t.copy()
+    out = np.maximum.accumulate(out - positions) + positions
+    return out, int(candidates.size - kept.size)
+
+
 def read_carmen(path: str | Path) -> CarmenLog:
     """Parse a CARMEN log (see the module docstring). Raises LogFormatError when the file cannot be
     read or holds no FLASER scan; malformed lines are collected in ``CarmenLog.malformed``."""
@@ -90,6 +134,7 @@ def read_carmen(path: str | Path) -> CarmenLog:
     log = CarmenLog()
     raw_anchor: Pose2D | None = None   # R_k ⊕ C_k⁻¹, the map from re-anchored to raw odometry
     last_raw = Pose2D(0.0, 0.0, 0.0)
+    order: list[bool] = []             # file order: True a scan, False an ODOM line
     try:
         with _open(path) as lines:
             for number, line in enumerate(lines, start=1):
@@ -108,18 +153,39 @@ def read_carmen(path: str | Path) -> CarmenLog:
                             raise ValueError("a pose value is not a number")
                         last_raw = odom if raw_anchor is None else raw_anchor.compose(odom)
                         log.odometry.append(Pose2D(last_raw.x, last_raw.y, last_raw.theta, odom.utime))
+                        order.append(False)
                     elif words[0] == "FLASER":
                         scan, corrected = _flaser(words)
                         log.scans.append(scan)
                         log.truth.append(corrected)
                         raw_anchor = last_raw.compose(_inverse(corrected))
+                        order.append(True)
                 except ValueError as exc:
                     log.malformed.append((number, f"{words[0]}: {exc}"))
     except (OSError, EOFError) as exc:  # a truncated or corrupt gzip stream: keep what was read
         log.malformed.append((-1, f"the file ends in a damaged stream ({exc})"))
     if not log.scans:
         raise LogFormatError(f"{path}: no FLASER scans (is it a CARMEN log?)")
+    _repair_stamps(log, order)
     return log
+
+
+def _repair_stamps(log: CarmenLog, order: list[bool]) -> None:
+    """Re-stamp the scans, their corrected poses and the odometry with `monotonic_utimes` of the
+    file order (`order`: True for a scan, False for an ODOM line)."""
+    stamps = []
+    scans, odometry = iter(log.scans), iter(log.odometry)
+    for is_scan in order:
+        stamps.append((next(scans) if is_scan else next(odometry)).utime)
+    stamps = np.array(stamps, dtype=np.int64)
+    utimes, log.retimed = monotonic_utimes(stamps, missing=stamps == 0)
+    log.missing = int((stamps == 0).sum())
+    is_scan = np.array(order, bool)
+    scan_times, odometry_times = utimes[is_scan], utimes[~is_scan]
+    log.scans = [replace(s, utime=int(u), times=np.full(len(s), int(u), dtype=np.int64))
+                 for s, u in zip(log.scans, scan_times)]
+    log.truth = [replace(p, utime=int(u)) for p, u in zip(log.truth, scan_times)]
+    log.odometry = [replace(p, utime=int(u)) for p, u in zip(log.odometry, odometry_times)]
 
 
 def _param(log: CarmenLog, words: list[str]) -> None:

@@ -159,10 +159,13 @@ class ScanTiming:
 
         A gap of more than a few revolutions (scans lost, or a key-frame log that keeps one scan
         per half metre) leaves the revolution at its nominal period, and the pose at its start is
-        read on the line from `prev_pose` at `prev_utime`, not taken to be `prev_pose`."""
+        read on the line from `prev_pose` at `prev_utime`, not taken to be `prev_pose`. A gap of
+        less than half a revolution cannot be a revolution (stamps bunched by a logger: a key-frame
+        log's scans 10 ms apart with a turn between them): the motion since `prev_pose` did not
+        happen during this scan, whose beams all leave from `pose`."""
         gap = None if prev_utime is None else float(scan.utime - prev_utime)
-        if gap is None or gap <= 0:
-            return self._correct(scan, prev_pose, scan.utime - int(self.period_us), pose, self.period_us)
+        if gap is None or gap < 0.5 * self.period_us:
+            return self._correct(scan, pose, scan.utime - int(self.period_us), pose, self.period_us)
         if gap > self._longest_gap_us:
             return self._correct(scan, prev_pose, prev_utime, pose, self.period_us)
         return self._correct(scan, prev_pose, scan.utime - int(gap), pose, gap)

@@ -6,9 +6,10 @@ best on the map's obstacles:
 
     S(x, y, θ) = Σ_j L(x + cos θ · u_j − sin θ · v_j,  y + sin θ · u_j + cos θ · v_j)
 
-where L is a lookup table over the map's cells — here the likelihood field of
-`mbot_lab.slam.sensor_model` (log(z_hit · exp(−d²/2σ²) + z_rand), d the distance to the nearest
-obstacle), with a σ wide enough that the guess lies in the basin of the true pose.
+where L is a lookup table over the map's cells — here a likelihood field, log(z_hit · exp(−d²/2σ²)
++ z_rand) with d the distance to the nearest obstacle (`mbot_lab.slam.match_table`: the sensor
+model's formula, built without the sensor model), with a σ wide enough that the guess lies in the
+basin of the true pose.
 
 The search is exhaustive, as in Olson's brute-force matcher and in Karto / slam_toolbox:
 
@@ -16,6 +17,16 @@ The search is exhaustive, as in Olson's brute-force matcher and in Karto / slam_
    map's cell lattice within ±linear_window. The endpoints are rotated once per heading and
    rounded to cells, so a translation is an integer shift of cell indices: one (A, T, M) gather.
 2. fine: around the best coarse pose, sub-cell translations and finer headings, read bilinearly.
+
+With a motion prior (Olson's eq. 3: the odometry's own uncertainty), the score of a pose is the
+sum of its endpoints' table values and the log of a Gaussian around the guess,
+
+    S'(x, y, θ) = S(x, y, θ) − ½ ((x − x₀)² + (y − y₀)²) / σ_xy² − ½ (θ − θ₀)² / σ_θ²,
+    σ_xy = σ_xy,0 + k_xy · ‖δ‖,    σ_θ = σ_θ,0 + k_θ · |δθ|
+
+with δ the odometry step since the last scan: a corridor, where S is flat along the walls, or a
+turn, where half the scan sees walls the map has not met yet, keeps the odometry's pose instead of
+sliding to the window's edge.
 
 The result carries Olson's covariance estimate (the score-weighted spread of the fine window,
 eq. 8–10 there, with p ∝ exp(S − S_max)), a measure of how sharp the match is. `SlamNode` uses the
@@ -30,10 +41,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbot_lab.geometry import Pose2D, wrap_angle
-from mbot_lab.slam import sensor_model
+from mbot_lab.slam.match_table import bilinear, likelihood_table
+from mbot_lab.slam.sensor_model import ScoreField
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
 
-__all__ = ["MatcherParams", "Match", "ScanMatcher", "ScanMatchingProposal", "match_scan", "matcher_table"]
+__all__ = ["MatcherParams", "Match", "ScanMatcher", "ScanMatchingProposal", "match_scan", "matcher_table",
+           "prior_std"]
 
 
 @dataclass(frozen=True)
@@ -41,7 +54,10 @@ class MatcherParams:
     """linear_window [m] / angular_window [rad]: half-widths of the search around the guess;
     angular_step [rad] of the coarse search; fine_steps: subdivisions of a coarse step in the fine
     search; sigma, max_distance [m]: the lookup table's likelihood field; max_points: endpoints
-    used (evenly subsampled); min_points: fewer endpoints and the guess is returned unmatched."""
+    used (evenly subsampled); min_points: fewer endpoints and the guess is returned unmatched.
+    motion_prior: weigh the poses by the Gaussian around the guess (module docstring) of
+    σ_xy = prior_xy + prior_xy_per_m · ‖δ‖ [m] and σ_θ = prior_theta + prior_theta_per_rad · |δθ|
+    [rad], δ the odometry step (`prior_std`)."""
 
     linear_window: float = 0.4
     angular_window: float = 0.35
@@ -51,6 +67,11 @@ class MatcherParams:
     max_distance: float = 0.6
     max_points: int = 180
     min_points: int = 20
+    motion_prior: bool = True
+    prior_xy: float = 0.05
+    prior_xy_per_m: float = 0.12
+    prior_theta: float = 0.15
+    prior_theta_per_rad: float = 0.3
 
 
 @dataclass(frozen=True)
@@ -64,11 +85,27 @@ class Match:
     matched: bool
 
 
-def matcher_table(grid: OccupancyGrid, params: MatcherParams = MatcherParams()) -> sensor_model.ScoreField:
-    """The matcher's lookup table of `grid`: the reference likelihood field of its σ."""
-    field_params = sensor_model.SensorParams(model="likelihood_field", sigma=params.sigma,
-                                             max_distance=params.max_distance)
-    return sensor_model.build_field(grid, field_params)
+def prior_std(params: MatcherParams, step) -> tuple[float, float] | None:
+    """(σ_xy [m], σ_θ [rad]) of the motion prior for the odometry step `step` (dx, dy, dθ) in the
+    robot frame, or None without a prior (module docstring)."""
+    if not params.motion_prior:
+        return None
+    return (params.prior_xy + params.prior_xy_per_m * float(np.hypot(step[0], step[1])),
+            params.prior_theta + params.prior_theta_per_rad * abs(float(step[2])))
+
+
+def _log_prior(dx: np.ndarray, dy: np.ndarray, dtheta: np.ndarray, prior) -> np.ndarray:
+    """(A, T) log of the motion prior for headings offset by `dtheta` (A,) and translations (T,)
+    from the guess; 0 without a prior."""
+    if prior is None:
+        return np.zeros((dtheta.shape[0], dx.shape[0]))
+    sxy, sth = prior
+    return -0.5 * (((dx ** 2 + dy ** 2) / sxy ** 2)[None, :] + ((dtheta / sth) ** 2)[:, None])
+
+
+def matcher_table(grid: OccupancyGrid, params: MatcherParams = MatcherParams()) -> ScoreField:
+    """The matcher's lookup table of `grid`: the likelihood field of its σ (`match_table`)."""
+    return likelihood_table(grid, params.sigma, params.max_distance)
 
 
 class ScanMatcher:
@@ -76,13 +113,13 @@ class ScanMatcher:
 
     def __init__(self, params: MatcherParams = MatcherParams()):
         self.params = params
-        self.field: sensor_model.ScoreField | None = None
+        self.field: ScoreField | None = None
 
     def update(self, grid: OccupancyGrid) -> None:
         self.field = matcher_table(grid, self.params)
 
-    def match(self, local_endpoints: np.ndarray, guess) -> Match:
-        return match_scan(self.field, local_endpoints, guess, self.params)
+    def match(self, local_endpoints: np.ndarray, guess, prior=None) -> Match:
+        return match_scan(self.field, local_endpoints, guess, self.params, prior)
 
 
 def _subsample(points: np.ndarray, k: int) -> np.ndarray:
@@ -91,9 +128,10 @@ def _subsample(points: np.ndarray, k: int) -> np.ndarray:
     return points[np.linspace(0, points.shape[0] - 1, k).round().astype(int)]
 
 
-def match_scan(field: sensor_model.ScoreField, local_endpoints: np.ndarray, guess,
-               params: MatcherParams = MatcherParams()) -> Match:
-    """The best pose for `local_endpoints` (M, 2) on `field` near `guess` (3,) (module docstring)."""
+def match_scan(field: ScoreField, local_endpoints: np.ndarray, guess,
+               params: MatcherParams = MatcherParams(), prior=None) -> Match:
+    """The best pose for `local_endpoints` (M, 2) on `field` near `guess` (3,) (module docstring);
+    `prior`: (σ_xy, σ_θ) of the motion prior (`prior_std`), None for none."""
     guess = np.asarray(guess, dtype=float)
     points = _subsample(np.asarray(local_endpoints, dtype=float).reshape(-1, 2), params.max_points)
     if field is None or points.shape[0] < params.min_points:
@@ -116,6 +154,7 @@ def match_scan(field: sensor_model.ScoreField, local_endpoints: np.ndarray, gues
     sx, sy = sx.reshape(-1), sy.reshape(-1)                                 # (T,)
     flat = gy * width + gx                                                  # (A, M)
     scores = table[flat[:, None, :] + (sy * width + sx)[None, :, None]].sum(axis=2)  # (A, T)
+    scores = scores + _log_prior(sx * res, sy * res, headings - guess[2], prior)
     a, t = np.unravel_index(int(np.argmax(scores)), scores.shape)
     coarse = np.array([guess[0] + sx[t] * res, guess[1] + sy[t] * res, headings[a]])
 
@@ -128,16 +167,18 @@ def match_scan(field: sensor_model.ScoreField, local_endpoints: np.ndarray, gues
     cells = _cells(points, coarse[:2], fine_headings, field)               # (A', M, 2)
     fx = cells[:, None, :, 0] + (dx / res)[None, :, None]
     fy = cells[:, None, :, 1] + (dy / res)[None, :, None]
-    fine = sensor_model._bilinear(field, fx.astype(np.float32),
-                                  fy.astype(np.float32)).sum(axis=2, dtype=np.float64)  # (A', T')
-    a, t = np.unravel_index(int(np.argmax(fine)), fine.shape)
+    fine = bilinear(field, fx.astype(np.float32),
+                    fy.astype(np.float32)).sum(axis=2, dtype=np.float64)                    # (A', T')
+    posterior = fine + _log_prior(coarse[0] + dx - guess[0], coarse[1] + dy - guess[1],
+                                  fine_headings - guess[2], prior)
+    a, t = np.unravel_index(int(np.argmax(posterior)), posterior.shape)
     best = np.array([coarse[0] + dx[t], coarse[1] + dy[t], wrap_angle(fine_headings[a])])
-    covariance = _covariance(fine, fine_headings, coarse[0] + dx, coarse[1] + dy, best)
+    covariance = _covariance(posterior, fine_headings, coarse[0] + dx, coarse[1] + dy, best)
     return Match(best, float(fine[a, t] / points.shape[0]), covariance, True)
 
 
 def _cells(points: np.ndarray, xy: np.ndarray, headings: np.ndarray,
-           field: sensor_model.ScoreField) -> np.ndarray:
+           field: ScoreField) -> np.ndarray:
     """(A, M, 2) endpoints in padded-table cell coordinates, for the robot at `xy` and each heading."""
     c, s = np.cos(headings)[:, None], np.sin(headings)[:, None]
     u, v = points[None, :, 0], points[None, :, 1]
@@ -182,14 +223,15 @@ class ScanMatchingProposal:
         self.last: Match | None = None
 
     def step(self, prev_odometry, odometry, prev_pose, local_endpoints: np.ndarray,
-             field: sensor_model.ScoreField) -> tuple[np.ndarray, np.ndarray]:
+             field: ScoreField) -> tuple[np.ndarray, np.ndarray]:
         """(m_{k−1}, m_k): the odometry pair to hand to `ParticleFilter.update`."""
         prev_odometry = np.asarray(prev_odometry, dtype=float)
         if self.chain is None:
             self.chain = prev_odometry.copy()
         moved = Pose2D.from_array(odometry).relative_to(Pose2D.from_array(prev_odometry))
         guess = Pose2D.from_array(prev_pose).compose(moved).as_array()
-        self.last = match_scan(field, local_endpoints, guess, self.params)
+        prior = prior_std(self.params, (moved.x, moved.y, moved.theta))
+        self.last = match_scan(field, local_endpoints, guess, self.params, prior)
         step = Pose2D.from_array(self.last.pose).relative_to(Pose2D.from_array(prev_pose))
         previous, self.chain = self.chain, Pose2D.from_array(self.chain).compose(step).as_array()
         return previous, self.chain

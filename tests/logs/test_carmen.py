@@ -6,12 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from mbot_lab import messages as m
 from mbot_lab.cli import main
 from mbot_lab.errors import LogFormatError
 from mbot_lab.geometry import Pose2D
-from mbot_lab.logs.carmen import beam_angles, read_carmen
+from mbot_lab.logs.carmen import beam_angles, monotonic_utimes, read_carmen
 from mbot_lab.paths import DATASETS
 from mbot_lab.sources.replay import load_events
 
@@ -115,3 +116,36 @@ def test_a_bad_sensor_description_is_one_sentence(tmp_path, capsys):
     assert main(["replay", str(path)]) == 2
     err = capsys.readouterr().err
     assert "SENSOR_DESCRIPTION" in err and "max_range" in err and "Traceback" not in err
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 10_000), min_size=1, max_size=60))
+def test_repaired_stamps_increase_and_an_ordered_file_keeps_its_own(stamps):
+    out, retimed = monotonic_utimes(stamps)
+    assert (np.diff(out) >= 1).all() and 0 <= retimed < len(stamps)
+    ordered = np.cumsum(np.array(stamps) + 1)
+    np.testing.assert_array_equal(monotonic_utimes(ordered)[0], ordered)
+
+
+def test_one_stamp_out_of_order_is_re_timed_between_its_neighbours_and_zeros_are_missing():
+    stamps = np.array([10, 20, 95, 30, 40, 0, 50, 50, 60])
+    out, retimed = monotonic_utimes(stamps, missing=stamps == 0)
+    np.testing.assert_array_equal(out, [10, 20, 25, 30, 40, 45, 50, 51, 60])
+    assert retimed == 1
+
+
+def test_intel_scans_keep_the_files_order_of_odometry(tmp_path, capsys):
+    """Intel's scan 294 is stamped 0.89 s after the odometry lines that follow it in the file (a
+    half-radian turn): re-timed, its odometry is the ODOM line before it, as in the file."""
+    log = read_carmen(DATASETS["intel"])
+    scans = np.array([s.utime for s in log.scans])
+    odometry = np.array([p.utime for p in log.odometry])
+    assert (np.diff(scans) > 0).all() and (np.diff(odometry) > 0).all()
+    assert 800 < log.retimed < 1000 and log.missing == 863
+    with gzip.open(DATASETS["intel"], "rt") as lines:
+        kinds = [line[0] for line in lines if line.startswith(("ODOM", "FLASER"))]
+    odometry_before = kinds[:[i for i, k in enumerate(kinds) if k == "F"][294]].count("O")
+    assert np.searchsorted(odometry, scans[294]) == odometry_before  # the file's ODOM lines before it
+    assert [p.utime for p in log.truth] == scans.tolist()
+    assert main(["import", "carmen", str(DATASETS["intel"]), str(tmp_path / "intel.log")]) == 0
+    assert "re-timed" in capsys.readouterr().out

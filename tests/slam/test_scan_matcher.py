@@ -6,7 +6,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from mbot_lab.slam.occupancy_grid import OccupancyGrid
-from mbot_lab.slam.scan_matcher import MatcherParams, ScanMatcher, ScanMatchingProposal, match_scan
+from mbot_lab.slam.scan_matcher import (MatcherParams, ScanMatcher, ScanMatchingProposal, match_scan,
+                                        prior_std)
 from mbot_lab.slam import sensor_model
 
 TRUE_POSE = np.array([0.7, -0.4, 0.3])
@@ -82,3 +83,35 @@ def test_the_proposal_hands_the_filter_the_matched_step(room):
     d = after[:2] - before[:2]
     np.testing.assert_allclose((c * d[0] + s * d[1], -s * d[0] + c * d[1]), expected, atol=1e-9)
     assert abs(motion_deltas(before, after)[1]) > 0.15
+
+
+def test_in_a_corridor_the_motion_prior_keeps_the_odometry_along_it_and_the_scan_across_it():
+    """Two long parallel walls: the scan fixes y and θ but says nothing about x. Without a prior
+    the match may slide anywhere along the corridor; with it, x stays at the guess."""
+    grid = OccupancyGrid.empty(30.0, 10.0, 0.05)
+    xs = np.arange(-14.0, 14.0, 0.02)
+    walls = []
+    for y in (-1.0, 1.0):
+        cx, cy = grid.world_to_cell(xs, np.full_like(xs, y))
+        grid.cells[cy, cx] = 100
+        walls.append(grid.cell_to_world(cx[0], cy[0])[1])  # where the map says the wall is
+    matcher = ScanMatcher(MatcherParams())
+    matcher.update(grid)
+    seen = np.arange(-3.0, 3.0, 0.1)
+    local = np.concatenate([np.column_stack((seen, np.full_like(seen, y))) for y in walls])
+    guess = np.array([0.17, 0.12, 0.04])       # the truth is (0, 0, 0): x is unobservable
+    with_prior = matcher.match(local, guess, prior_std(MatcherParams(), (0.5, 0.0, 0.0)))
+    assert abs(with_prior.pose[0] - guess[0]) < 0.01
+    assert abs(with_prior.pose[1]) < 0.01 and abs(with_prior.pose[2]) < 0.005
+    free = matcher.match(local, guess)
+    assert abs(free.pose[1]) < 0.01 and abs(free.pose[0] - guess[0]) > 0.05
+
+
+def test_the_prior_widens_with_the_odometry_step_and_can_be_switched_off():
+    params = MatcherParams()
+    still, driven, turned = (prior_std(params, step) for step in
+                             ((0, 0, 0), (0.3, 0.4, 0), (0, 0, -1.0)))
+    assert still == (params.prior_xy, params.prior_theta)
+    assert driven[0] == pytest.approx(params.prior_xy + 0.5 * params.prior_xy_per_m)
+    assert turned[1] == pytest.approx(params.prior_theta + params.prior_theta_per_rad)
+    assert prior_std(MatcherParams(motion_prior=False), (1, 0, 0)) is None
