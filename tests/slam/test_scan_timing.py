@@ -53,3 +53,14 @@ def test_beams_beyond_the_usable_range_clear_free_space_up_to_it_and_hit_nothing
     assert beams.hit.tolist() == [True, False, False]
     assert beams.ranges.tolist() == [5.0, 30.0, 30.0]
     assert LidarConfig(max_range=8.0).clear_range == 8.0  # no usable range: the maximum
+
+
+def test_a_scan_stamped_within_half_a_revolution_of_the_last_is_not_smeared_over_the_turn_between():
+    """Intel's logger stamps some key frames 10 ms apart with a half-radian turn between them:
+    that turn did not happen during this scan, so its beams all leave from its own pose."""
+    timing = ScanTiming(LIDAR)
+    scan = _scan(1_010_000, [1_010_000] * 4)
+    beams = timing.beams(scan, 1_000_000, (0.0, 0.0, 0.0), (0.1, 0.0, 0.5))
+    assert np.allclose(beams.origins[:, :2], [0.1, 0.0]) and np.allclose(beams.origins[:, 2] - scan.thetas, 0.5)
+    regular = timing.beams(_scan(1_200_000, [1_200_000] * 4), 1_000_000, (0.0, 0.0, 0.0), (0.1, 0.0, 0.5))
+    assert np.ptp(regular.origins[:, 0]) > 0.05   # one revolution apart: spread over the motion
