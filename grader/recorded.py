@@ -278,24 +278,23 @@ class Tape:
 
     def memoized(self, key, compute: Callable[[], Any]):
         name = repr(key)
-        if self.recording:
-            value = compute()
-            self.memo[name] = self.codec.encode(value, self.buffers)
-            return value
-        if name not in self.memo:
-            raise NotRecorded(f"the reference's figure {name} was not recorded when this edition was built")
-        return self.codec.decode(self.memo[name], self.buffers)
+        return self._recorded(self.memo, name, compute, f"figure {name}")
 
     def reference_time(self, key: str, compute: Callable[[], Any]):
         """A reference timing: measured (and recorded), or the recorded one × this machine's
         speed relative to the building machine's (`machine_seconds`)."""
+        value = self._recorded(self.times, key, compute, f"timing {key!r}")
+        return value if self.recording else _scaled(value, self.scale)
+
+    def _recorded(self, store: dict, key: str, compute: Callable[[], Any], what: str):
+        """`compute()` recorded in `store` under `key` while recording, else the recorded value."""
         if self.recording:
             value = compute()
-            self.times[key] = self.codec.encode(value, self.buffers)
+            store[key] = self.codec.encode(value, self.buffers)
             return value
-        if key not in self.times:
-            raise NotRecorded(f"the reference's timing {key!r} was not recorded when this edition was built")
-        return _scaled(self.codec.decode(self.times[key], self.buffers), self.scale)
+        if key not in store:
+            raise NotRecorded(f"the reference's {what} was not recorded when this edition was built")
+        return self.codec.decode(store[key], self.buffers)
 
     def as_header(self) -> dict:
         return {"entries": self.entries, "memo": self.memo, "times": self.times}
