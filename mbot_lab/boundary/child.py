@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from mbot_lab.boundary import sandbox
-from mbot_lab.boundary.wire import Codec, WireError, receive, send
+from mbot_lab.boundary.wire import Codec, FrameReader, WireError, send
 
 _BIT_GENERATORS = ("PCG64", "PCG64DXSM", "Philox", "SFC64", "MT19937")
 
@@ -92,9 +92,10 @@ class Server:
     def serve(self) -> None:
         from mbot_lab.errors import MbotLabError, StubNotImplemented
 
+        reader = FrameReader(self.rfd)
         while True:
             try:
-                header, buffers = receive(self.rfd)
+                header, buffers = reader.receive()
             except (EOFError, OSError):
                 return
             for number in header.get("release", ()):

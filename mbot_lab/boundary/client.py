@@ -37,7 +37,7 @@ import numpy as np
 from mbot_lab.boundary import guard
 from mbot_lab.boundary.contracts import ContractViolation, check_result
 from mbot_lab.boundary.sandbox import Limits, child_environment, remove_pids_cgroup
-from mbot_lab.boundary.wire import Codec, WireError, receive, send
+from mbot_lab.boundary.wire import Codec, FrameReader, WireError, send
 from mbot_lab.errors import ComponentError, MbotLabError, StubNotImplemented
 
 __all__ = ["StudentProcess", "RemoteModule", "RemoteObject", "DEFAULT_TIMEOUT_S"]
@@ -135,12 +135,13 @@ class StudentProcess:
             if hasattr(out, "close"):
                 out.close()
         self._write, self._read, self._scratch = from_parent, from_child, scratch
+        self._reader = FrameReader(from_child)
         self.generation += 1
         self._modules.clear()
         self._release.clear()
         self._rngs.clear()
         try:
-            header, _ = receive(self._read, time.monotonic() + STARTUP_TIMEOUT_S)
+            header, _ = self._reader.receive(time.monotonic() + STARTUP_TIMEOUT_S)
         except (EOFError, TimeoutError, WireError, OSError):
             self._kill()
             raise MbotLabError("the process for the student's code did not start") from None
@@ -190,7 +191,7 @@ class StudentProcess:
             started = time.monotonic()
             try:
                 send(self._write, header, buffers)
-                reply, replies = receive(self._read, started + timeout)
+                reply, replies = self._reader.receive(started + timeout)
             except TimeoutError:
                 self._kill()
                 raise ComponentError(f"student component {component}: {what} has been running for "

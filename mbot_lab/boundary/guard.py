@@ -16,6 +16,7 @@ import functools
 import inspect
 import sys
 import traceback
+import os
 from pathlib import Path
 from typing import Any, Callable
 
@@ -37,9 +38,20 @@ def show_paths_from(cwd: str | Path, aliases: dict[str, str] | None = None) -> N
 
 
 def short_path(path: str | Path | None) -> str:
-    """`path` relative to the working directory when it lies below it (what a student types)."""
+    """`path` relative to the working directory when it lies below it (what a student types).
+    Remembered per path and working directory: every call through the boundary names its file."""
     if path is None:
         return "?"
+    key = (str(path), str(_SHOWN_FROM["cwd"] or os.getcwd()), id(_SHOWN_FROM["aliases"]))
+    if key not in _SHORT_PATHS:
+        _SHORT_PATHS[key] = _short_path(path)
+    return _SHORT_PATHS[key]
+
+
+_SHORT_PATHS: dict[tuple, str] = {}
+
+
+def _short_path(path: str | Path) -> str:
     try:
         text = str(Path(path).resolve())
     except OSError:

@@ -32,7 +32,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["WireError", "Codec", "send", "receive", "known_dataclasses", "MAX_FRAME"]
+__all__ = ["WireError", "Codec", "FrameReader", "send", "known_dataclasses", "MAX_FRAME"]
 
 MAX_FRAME = 1 << 30          # a frame above 1 GiB is a broken or hostile peer, not data
 DTYPES = {np.dtype(t).str: np.dtype(t) for t in (
@@ -188,30 +188,59 @@ def _is_csr(value) -> bool:
 # -- frames ----------------------------------------------------------------------------------------
 
 def send(fd: int, header: dict, buffers: list[bytes]) -> None:
-    """Write one frame: length, JSON header (with the buffer sizes), the buffers."""
+    """Write one frame: length, JSON header (with the buffer sizes), the buffers — in one write
+    when the pipe takes it (a call through the boundary is a round trip of two frames, and on a
+    small machine each system call counts)."""
     header = dict(header, sizes=[len(b) for b in buffers])
     text = json.dumps(header, allow_nan=False, separators=(",", ":")).encode()
-    _write_all(fd, struct.pack(">I", len(text)) + text)
-    for data in buffers:
-        _write_all(fd, data)
+    _write_all(fd, b"".join([struct.pack(">I", len(text)), text, *buffers]))
 
 
-def receive(fd: int, deadline: float | None = None) -> tuple[dict, list[memoryview]]:
-    """Read one frame; raises TimeoutError past `deadline` (time.monotonic()), EOFError at the end."""
-    (length,) = struct.unpack(">I", _read_exact(fd, 4, deadline))
-    if length > MAX_FRAME:
-        raise WireError("a frame header above the size limit")
-    try:
-        header = json.loads(_read_exact(fd, length, deadline))
-    except (UnicodeDecodeError, json.JSONDecodeError):
-        raise WireError("a frame header that is not JSON") from None
-    if not isinstance(header, dict):
-        raise WireError("a frame header that is not an object")
-    sizes = header.get("sizes", [])
-    if not isinstance(sizes, list) or sum(int(s) for s in sizes) > MAX_FRAME:
-        raise WireError("frame buffers above the size limit")
-    buffers = [memoryview(_read_exact(fd, int(s), deadline)) for s in sizes]
-    return header, buffers
+class FrameReader:
+    """The frames arriving on one pipe, read in chunks of up to READ_CHUNK bytes: a small frame
+    (length, header and buffers) is one read, and what arrives beyond a frame waits for the next."""
+
+    READ_CHUNK = 1 << 20
+
+    def __init__(self, fd: int):
+        self.fd = fd
+        self._data = bytearray()
+        self._start = 0                 # what is before it in _data has been taken
+
+    def receive(self, deadline: float | None = None) -> tuple[dict, list[memoryview]]:
+        """Read one frame; raises TimeoutError past `deadline` (time.monotonic()), EOFError at the
+        end, WireError on a frame that breaks the protocol."""
+        (length,) = struct.unpack(">I", self._take(4, deadline))
+        if length > MAX_FRAME:
+            raise WireError("a frame header above the size limit")
+        try:
+            header = json.loads(self._take(length, deadline))
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            raise WireError("a frame header that is not JSON") from None
+        if not isinstance(header, dict):
+            raise WireError("a frame header that is not an object")
+        sizes = header.get("sizes", [])
+        if not isinstance(sizes, list) or sum(int(s) for s in sizes) > MAX_FRAME:
+            raise WireError("frame buffers above the size limit")
+        buffers = [memoryview(self._take(int(s), deadline)) for s in sizes]
+        return header, buffers
+
+    def _take(self, size: int, deadline: float | None) -> bytes:
+        while len(self._data) - self._start < size:
+            if self._start:
+                del self._data[:self._start]
+                self._start = 0
+            if deadline is not None:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not select.select([self.fd], [], [], remaining)[0]:
+                    raise TimeoutError
+            chunk = os.read(self.fd, max(size - len(self._data), self.READ_CHUNK))
+            if not chunk:
+                raise EOFError
+            self._data += chunk
+        taken = bytes(self._data[self._start:self._start + size])
+        self._start += size
+        return taken
 
 
 def _write_all(fd: int, data: bytes) -> None:
@@ -219,18 +248,3 @@ def _write_all(fd: int, data: bytes) -> None:
     while view:
         written = os.write(fd, view)
         view = view[written:]
-
-
-def _read_exact(fd: int, size: int, deadline: float | None) -> bytes:
-    chunks, left = [], size
-    while left:
-        if deadline is not None:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0 or not select.select([fd], [], [], remaining)[0]:
-                raise TimeoutError
-        chunk = os.read(fd, min(left, 1 << 20))
-        if not chunk:
-            raise EOFError
-        chunks.append(chunk)
-        left -= len(chunk)
-    return b"".join(chunks)

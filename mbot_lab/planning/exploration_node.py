@@ -30,6 +30,10 @@ class ExplorationNode:
     a RobotPath only when it chose a new path, and a status every time. `stop` halts it (an empty
     path stops the motion controller); `start` begins a fresh exploration from a home pose.
 
+    The explorer's state changes only when it decides (`Explorer.update`), so its status is read
+    then and kept: the driver's clock polls `state`, `status` and `done` after every source step,
+    and a student's Explorer answers each question from its own process.
+
     Args:
         bus: the Bus.
         params: ExplorationParams.
@@ -60,6 +64,15 @@ class ExplorationNode:
     def _new_explorer(self) -> None:
         # through the registry, so that a student's Explorer drives this node
         self.explorer = self.registry.load("planning.exploration").Explorer(self.params, self.registry)
+        self._status: ExplorationStatus | None = None   # asked for when first needed
+
+    def _last_status(self) -> ExplorationStatus:
+        if self._status is None:
+            self._status = self.explorer.status(self._now())
+        return self._status
+
+    def _now(self) -> int:
+        return self.pose.utime if self.pose is not None else 0
 
     def start(self, home: Pose2D | None = None) -> None:
         """Explore from scratch; return to `home` (default: the first pose received) at the end."""
@@ -68,7 +81,7 @@ class ExplorationNode:
             self.explorer.home = home
         self.active = True
         self._map_pending = True
-        self._decide(self.pose.utime if self.pose is not None else 0)
+        self._decide(self._now())
 
     def stop(self) -> None:
         """Stop exploring (the caller stops the robot)."""
@@ -76,16 +89,17 @@ class ExplorationNode:
 
     @property
     def state(self) -> str:
-        return self.explorer.state
+        return self._last_status().state
 
     @property
     def status(self) -> ExplorationStatus:
-        return self.explorer.status(self.pose.utime if self.pose is not None else 0)
+        """The explorer's status at its last decision, stamped now."""
+        return replace(self._last_status(), utime=self._now())
 
     @property
     def done(self) -> bool:
         """The exploration has ended (completed or failed)."""
-        return self.explorer.state in (COMPLETED, FAILED)
+        return self._last_status().state in (COMPLETED, FAILED)
 
     @property
     def frontier_points(self) -> np.ndarray | None:
@@ -103,7 +117,7 @@ class ExplorationNode:
 
     def _on_pose(self, pose: Pose2D) -> None:
         self.pose = pose
-        if self._map_pending or self.explorer.state == RETURNING_HOME:
+        if self._map_pending or self.state == RETURNING_HOME:
             self._decide(pose.utime)
 
     def _decide(self, utime: int) -> None:
@@ -111,6 +125,7 @@ class ExplorationNode:
             return
         self._map_pending = False
         path = self.explorer.update(self.grid, self.pose, utime)
+        self._status = self.explorer.status(utime)
         if path is not None:
             self.bus.publish(CONTROLLER_PATH, RobotPath(utime, np.asarray(path, dtype=float)))
-        self.bus.publish(EXPLORATION_STATUS, self.explorer.status(utime))
+        self.bus.publish(EXPLORATION_STATUS, self._status)
