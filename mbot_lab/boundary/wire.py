@@ -200,7 +200,7 @@ class FrameReader:
     """The frames arriving on one pipe, read in chunks of up to READ_CHUNK bytes: a small frame
     (length, header and buffers) is one read, and what arrives beyond a frame waits for the next."""
 
-    READ_CHUNK = 1 << 20
+    READ_CHUNK = 1 << 16   # a pipe's capacity; below the size that malloc maps afresh each time
 
     def __init__(self, fd: int):
         self.fd = fd
