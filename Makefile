@@ -16,8 +16,9 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/mbot-lab tui
 
+# one test process per core (pytest-xdist): the suite is mostly simulations and replays
 test: $(STAMP)
-	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest
+	HYPOTHESIS_PROFILE=ci $(BIN)/python -m pytest -n auto
 
 bench: $(STAMP)
 	$(BIN)/mbot-lab bench slam --json
