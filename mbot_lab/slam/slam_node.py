@@ -26,8 +26,9 @@ datasets) three things change, all chosen by the robot preset through `TUNING` (
 robots keep the report's settings):
 
 * ``proposal="scan_matching"`` — the odometry handed to the particle filter is first corrected by
-  the correlative scan matcher (`mbot_lab.slam.scan_matcher.ScanMatchingProposal`); the action
-  model, the sensor model and the resampler are still the registry's components;
+  the correlative scan matcher (`mbot_lab.slam.scan_matcher.ScanMatchingProposal`), whose motion
+  prior keeps the odometry where the scan cannot tell (a corridor's length); the action model,
+  the sensor model and the resampler are still the registry's components;
 * the score field is built on the map within reach of the lidar around the robot
   (`OccupancyGrid.window`), coarsened ``field_cell_factor`` times (`OccupancyGrid.coarsened`), so
   its cost does not grow with the building;
