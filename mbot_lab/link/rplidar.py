@@ -127,7 +127,6 @@ class ScanAssembler:
         self._nodes: list[tuple[int, float, float]] = []
         self._started = False
         self._t_start: int | None = None
-        self._last_count = 0
         self._last_angle = 0.0
         self._period_us: float | None = None
 
@@ -135,20 +134,18 @@ class ScanAssembler:
         """Add parsed nodes received at `now_us`; the scans of the revolutions they completed.
 
         A start bit opens a new revolution only where one can begin: at a sensor angle below 90°,
-        once the current turn has at least 90 % of the previous turn's beams. A corrupted byte
-        that fakes a start bit in mid-turn is ignored instead of splitting the turn in two; a
-        start bit lost to corruption is made up for by the angle wrapping from above 270° to
-        below 90°.
+        once the current turn has come round (`_came_round`: through the middle of the circle to
+        its last tenth). A corrupted byte that fakes a start bit, even one whose angle fakes the
+        wrap, is ignored instead of splitting the turn in two; a start bit lost to corruption is
+        made up for by the angle wrapping from above 270° to below 90°.
         """
         scans = []
         for start, quality, angle, dist in nodes:
             wrapped = self._last_angle > 270.0 and angle < 90.0
             self._last_angle = angle
-            if ((start or wrapped) and angle < 90.0
-                    and (not self._started or len(self._nodes) >= 0.9 * self._last_count)):
+            if (start or wrapped) and angle < 90.0 and (not self._started or self._came_round()):
                 if self._started and len(self._nodes) >= self.min_beams:
                     scans.append(self._pack(now_us))
-                    self._last_count = len(self._nodes)
                 self._nodes = []
                 self._started = True
                 self._t_start = now_us
@@ -158,11 +155,25 @@ class ScanAssembler:
                 self._nodes.append((quality, angle, dist))
         return scans
 
+    def _came_round(self) -> bool:
+        """The current turn has come round: after two of its nodes in the middle of the circle
+        ([90°, 270°)), two at 360° − max(36°, two steps) or beyond, the step being the median one
+        between its nodes. One corrupted angle neither completes a turn nor hides that it is done,
+        and a turn entered late (at a corrupted start bit) runs on to the next one's end."""
+        if len(self._nodes) < 4:
+            return False
+        angles = np.array([node[1] for node in self._nodes])
+        step = float(np.median(np.diff(angles) % 360.0))
+        middle = np.flatnonzero((angles >= 90.0) & (angles < 270.0))
+        if middle.size < 2:
+            return False
+        late = angles[middle[1]:] >= 360.0 - max(36.0, 2.0 * step)
+        return int(np.count_nonzero(late)) >= 2
+
     def reset(self) -> None:
         self._nodes = []
         self._started = False
         self._t_start = None
-        self._last_count = 0
         self._last_angle = 0.0
         self._period_us = None
 

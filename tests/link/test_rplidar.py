@@ -80,6 +80,27 @@ def test_one_scan_per_revolution_in_the_course_conventions():
     assert scan.utime == 1_200_000
 
 
+def test_a_corrupted_start_bit_does_not_split_a_turn_even_where_its_angle_fakes_the_wrap():
+    """Turns of 200 nodes, 1.8° apart, read from late in one: the driver's first node is a
+    corrupted start bit (10°) at sensor angle 270°, and that quarter turn runs on into the next
+    turn's scan. The next turn holds a corrupted start bit in mid-turn, the one after a corrupted
+    node that fakes the wrap (23.7° right after 320.4°); the last loses its final 15 nodes, and
+    the start bit after them. Each whole turn is still one scan."""
+    def turn(fake_after=None, fake_angle=0.0, lose_last=0, start_bit=True, first=0):
+        nodes = [(i == 0 and start_bit, 47, 1.8 * i, 1000.0) for i in range(first, 200 - lose_last)]
+        if fake_after is not None:
+            nodes.insert(fake_after + 1 - first, (True, 47, fake_angle, 1000.0))
+        return nodes
+
+    asm = ScanAssembler()
+    nodes = (turn(fake_after=149, fake_angle=10.0, first=150)[:1] + turn(first=150)
+             + turn(fake_after=125, fake_angle=10.0) + turn(fake_after=178, fake_angle=23.7)
+             + turn(lose_last=15) + turn(start_bit=False) + turn())
+    scans = asm.add(nodes, 1_000_000)
+    assert [len(s) for s in scans] == [51 + 201, 201, 185, 200]
+    assert asm.false_starts == 3      # the two corrupted ones and the one that ended the quarter turn
+
+
 def _eventually(predicate, timeout=2.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
