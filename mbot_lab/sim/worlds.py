@@ -25,6 +25,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -230,7 +231,10 @@ def parse_world(text: str, *, name: str = "<world>", base: Path | None = None,
         cell = float(header.get("cell", "0.1"))
         ox, oy = (float(v) for v in header.get("origin", "0 0").split())
     except ValueError:
-        raise WorldError(f"{where}: 'cell' must be a number and 'origin' two numbers") from None
+        cell = ox = oy = math.nan
+    if not (math.isfinite(cell) and cell > 0 and math.isfinite(ox) and math.isfinite(oy)):
+        raise WorldError(f"{where}: 'cell' must be a number > 0 [m] and 'origin' two finite numbers "
+                         f"(got cell {header.get('cell', '0.1')!r}, origin {header.get('origin', '0 0')!r})")
     world = World(name, occupied, ox, oy, cell, start or Pose2D(ox + width * cell / 2,
                                                                oy + len(rows) * cell / 2, 0.0),
                   route, source)
@@ -276,8 +280,8 @@ def _pose(text: str, where: str) -> Pose2D:
         values = [float(v) for v in text.split()]
     except ValueError:
         values = []
-    if len(values) not in (2, 3):
-        raise WorldError(f"{where}: 'start' must be 'x y [theta]', got {text!r}")
+    if len(values) not in (2, 3) or not all(map(math.isfinite, values)):
+        raise WorldError(f"{where}: 'start' must be 'x y [theta]' in finite numbers, got {text!r}")
     return Pose2D(values[0], values[1], values[2] if len(values) == 3 else 0.0)
 
 
@@ -288,6 +292,6 @@ def _route(text: str | None, where: str) -> np.ndarray:
         points = [[float(v) for v in item.split()] for item in text.split(";") if item.strip()]
     except ValueError:
         points = [[]]
-    if any(len(p) != 2 for p in points):
-        raise WorldError(f"{where}: 'route' must be 'x y; x y; ...', got {text!r}")
+    if any(len(p) != 2 or not all(map(math.isfinite, p)) for p in points):
+        raise WorldError(f"{where}: 'route' must be 'x y; x y; ...' in finite numbers, got {text!r}")
     return np.asarray(points, dtype=float)

@@ -52,6 +52,13 @@ def test_bad_world_files_are_sentences(tmp_path):
         parse_world("start: 0.05 0.05\ngrid:\n##\n##\n")
     with pytest.raises(WorldError, match="no 'grid:'"):
         parse_world("cell: 0.1\n")
+    with pytest.raises(WorldError, match="'start' must be 'x y \\[theta\\]' in finite numbers"):
+        parse_world("start: nan 0.5\ngrid:\n...\n")
+    with pytest.raises(WorldError, match="'route' must be .* in finite numbers"):
+        parse_world("route: 0 0; inf 1\ngrid:\n...\n")
+    for header in ("cell: 0", "cell: -0.1", "cell: nan", "origin: 0 inf", "origin: 1"):
+        with pytest.raises(WorldError, match="'cell' must be a number > 0"):
+            parse_world(header + "\ngrid:\n...\n")
 
 
 def test_a_course_map_loads_as_a_world():
