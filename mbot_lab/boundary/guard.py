@@ -14,9 +14,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import inspect
+import os
 import sys
 import traceback
-import os
 from pathlib import Path
 from typing import Any, Callable
 
