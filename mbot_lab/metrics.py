@@ -168,6 +168,8 @@ def score_trajectory(estimate: np.ndarray, truth: np.ndarray, *, max_offset_s: f
         result = _aligned_at(estimate, truth, offset * 1e6)
         if result is not None and (best is None or result[0].position < best[1][0].position):
             best = (offset, result)
+    if best is None:   # fewer than three poses overlap the truth at any offset: no alignment
+        return TrajectoryScore(raw, Rmse(*(float("nan"),) * 4), 0.0, (0.0, 0.0, 0.0), int(inside.sum()))
     # refine around the best grid point (the RMSE is smooth in τ at this scale)
     for offset in np.linspace(best[0] - step_s, best[0] + step_s, 21):
         if abs(offset) <= max_offset_s + 1e-12:

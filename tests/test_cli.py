@@ -81,3 +81,20 @@ def test_an_unfilled_stub_is_one_sentence_naming_component_file_and_function(pri
     assert "\n" not in message and "Traceback" not in message
     assert "slam.resampling" in message and "slam/resampling.py" in message
     assert "()" in message  # the function to write
+
+
+@pytest.mark.parametrize("argv", [["report", "--quick", "--out", "{file}"],
+                                  ["bench", "slam-datasets", "--out", "{file}"],
+                                  ["edition", "student", "{file}"],
+                                  ["report", "--quick", "--out", "{file}/inside"]])
+def test_an_output_folder_that_cannot_be_one_is_a_sentence_before_any_work(argv, tmp_path, capsys):
+    taken = tmp_path / "taken.txt"
+    taken.write_text("a file")
+    assert main([a.format(file=taken) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and ("is a file, not a folder" in err or "cannot be made a folder" in err)
+
+
+def test_a_negative_seed_for_the_datasets_bench_is_a_sentence(capsys):
+    assert main(["bench", "slam-datasets", "--seeds", "0,-1"]) == 2
+    assert "--seeds must be comma-separated integers ≥ 0 (got '0,-1')" in capsys.readouterr().err

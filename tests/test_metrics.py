@@ -70,3 +70,10 @@ def test_map_comparison_tolerates_one_cell_and_counts_misses():
     assert score.precision == pytest.approx(8 / 24)
     assert score.recall == pytest.approx(9 / 16)        # cells 2..10 within one cell of x 2..9
     assert score.free_agreement == pytest.approx(1 - 40 / 400)  # rows 5 (16), 6 (8), 15 (16) disagree
+
+
+def test_too_few_poses_to_align_score_nan_aligned_and_keep_the_raw_error():
+    truth = np.array([[0, 0.0, 0.0, 0.0], [1_000_000, 1.0, 0.0, 0.0], [2_000_000, 2.0, 0.0, 0.0]])
+    estimate = truth[:2] + [0, 0.0, 0.1, 0.0]
+    score = score_trajectory(estimate, truth)
+    assert score.raw.position == pytest.approx(0.1) and np.isnan(score.aligned.position)

@@ -21,7 +21,7 @@ from mbot_lab import messages as m
 from mbot_lab.commands._options import (PARTICLES, SLAM, add_stack_options, components, number, print_json,
                                         registry_from_args)
 from mbot_lab.errors import MbotLabError
-from mbot_lab.paths import DATASETS
+from mbot_lab.paths import DATASETS, output_folder
 
 NAME = "slam-datasets"
 HELP = "SLAM on the Intel and Freiburg 101 logs, scored"
@@ -83,10 +83,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError:
-        raise MbotLabError(f"--seeds must be comma-separated integers (got {args.seeds!r})") from None
+        seeds = [-1]
+    if min(seeds) < 0:
+        raise MbotLabError(f"--seeds must be comma-separated integers ≥ 0 (got {args.seeds!r})")
+    out = output_folder(args.out)
     registry = registry_from_args(args)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     report = {"particles": args.particles, "seeds": seeds, "datasets": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:

@@ -17,11 +17,11 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from mbot_lab.commands._options import (EXPLORATION, PICO, PLANNING, SLAM, add_stack_options,
                                         registry_from_args)
 from mbot_lab.errors import MbotLabError
+from mbot_lab.paths import output_folder
 
 NAME = "report"
 HELP = "measure the report's tables and draw its figures"
@@ -45,9 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from mbot_lab.report.document import write_report
     from mbot_lab.report.measure import Settings, measure
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise MbotLabError(f"--out {out} is a file, not a folder")
+    out = output_folder(args.out)   # before the experiments: an output that cannot be made loses no run
     registry = registry_from_args(args)
     settings = Settings.quick() if args.quick else Settings()  # seed 0: the same report every run
     started = time.perf_counter()

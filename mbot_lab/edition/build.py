@@ -31,6 +31,7 @@ from typing import Callable, Iterable
 from mbot_lab.components import component_names
 from mbot_lab.edition.strip import interface_names, kept_source, stub_plan, strip_source, withheld_bodies
 from mbot_lab.errors import MbotLabError
+from mbot_lab.paths import output_folder
 
 __all__ = ["PROJECT_ROOT", "Edition", "answers", "build_student_edition", "resolve_withheld", "leaks"]
 
@@ -235,10 +236,11 @@ def build_student_edition(out: str | Path, withhold: Iterable[str] | None = None
     project = root.resolve()
     if project in (out, *out.parents) or out in project.parents:
         raise MbotLabError(f"{out} is inside the project or holds it; build the edition elsewhere")
-    if out.exists() and any(out.iterdir()):
+    if out.is_dir() and any(out.iterdir()):
         if not force:
             raise MbotLabError(f"{out} is not empty; give an empty or new folder (or --force to replace it)")
         shutil.rmtree(out)
+    output_folder(out, "OUT")
     withheld, implied = resolve_withheld(withhold, root)
     chosen = set(withheld)
     files = _tracked_files(root)

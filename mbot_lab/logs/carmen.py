@@ -135,6 +135,7 @@ def read_carmen(path: str | Path) -> CarmenLog:
     raw_anchor: Pose2D | None = None   # R_k ⊕ C_k⁻¹, the map from re-anchored to raw odometry
     last_raw = Pose2D(0.0, 0.0, 0.0)
     order: list[bool] = []             # file order: True a scan, False an ODOM line
+    number = 0                         # the last line read
     try:
         with _open(path) as lines:
             for number, line in enumerate(lines, start=1):
@@ -163,7 +164,7 @@ def read_carmen(path: str | Path) -> CarmenLog:
                 except ValueError as exc:
                     log.malformed.append((number, f"{words[0]}: {exc}"))
     except (OSError, EOFError) as exc:  # a truncated or corrupt gzip stream: keep what was read
-        log.malformed.append((-1, f"the file ends in a damaged stream ({exc})"))
+        log.malformed.append((number + 1, f"the file ends in a damaged stream ({exc})"))
     if not log.scans:
         raise LogFormatError(f"{path}: no FLASER scans (is it a CARMEN log?)")
     _repair_stamps(log, order)
