@@ -12,7 +12,6 @@ computed here, from values the student's code returned; nothing it prints or wri
 from __future__ import annotations
 
 import math
-import re
 import tempfile
 import time
 from pathlib import Path
@@ -23,14 +22,12 @@ import numpy as np
 from grader.checks import CHECKS, Context, Outcome
 from grader.rubric import Rubric, load_rubric
 from mbot_lab.boundary.sandbox import Limits, describe
-from grader.recorded import TIMED
+from grader.recorded import TIMED, NotRecorded, load_tapes, machine_seconds
 from mbot_lab.components import Registry, reference_module
 from mbot_lab.edition import is_withheld
 from mbot_lab.errors import MbotLabError, StubNotImplemented
 
 __all__ = ["grade_submission", "grader_limits", "plain"]
-
-_STUB = re.compile(r"([a-z_]+\.[a-z_]+) is still the stub")
 
 
 def grader_limits(rubric: Rubric) -> Limits:
@@ -59,18 +56,15 @@ def plain(value: Any) -> Any:
 
 
 def _run_check(fn: Callable[[Context], Outcome], ctx: Context) -> Outcome:
-    from grader.recorded import NotRecorded
-
     try:
         return fn(ctx)
     except NotRecorded as exc:
         return Outcome(True, None, None, str(exc), skipped=True)
     except StubNotImplemented as exc:
-        other = _STUB.search(str(exc))
-        if other and other.group(1) != ctx.stage:
+        if exc.component is not None and exc.component != ctx.stage:
             # in a student edition every withheld component is the student's: a stage's system
             # check needs the others written first
-            return Outcome(True, None, None, f"skipped until {other.group(1)} is written: this check "
+            return Outcome(True, None, None, f"skipped until {exc.component} is written: this check "
                            f"runs it too ({exc})", skipped=True)
         return Outcome(False, "not implemented", None, f"not implemented: {exc}")
     except MbotLabError as exc:
@@ -120,8 +114,6 @@ def grade_submission(submission: Path, *, rubric: Rubric | None = None,
             checks = []
             tapes = None
             if is_withheld(name):
-                from grader.recorded import load_tapes, machine_seconds
-
                 if seconds is None and any(r.id in TIMED for r in stage.checks):
                     seconds = machine_seconds()
                 tapes = load_tapes(name, reference_module(name), seconds=seconds)

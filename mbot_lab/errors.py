@@ -18,7 +18,11 @@ class ConfigError(MbotLabError):
 
 
 class StubNotImplemented(MbotLabError):
-    """A student component that is still the stub, reached at run time."""
+    """A student component that is still the stub, reached at run time; `component` names it."""
+
+    def __init__(self, message: str, component: str | None = None):
+        super().__init__(message)
+        self.component = component
 
 
 class ComponentError(MbotLabError):

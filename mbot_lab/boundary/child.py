@@ -108,7 +108,8 @@ class Server:
                            if states.get(n) != r.bit_generator.state}
                 reply = {"ok": True, "rngs": changed, **reply}
             except StubNotImplemented as exc:
-                reply, out = {"ok": False, "kind": "stub", "message": str(exc)}, []
+                reply, out = {"ok": False, "kind": "stub", "message": str(exc),
+                              "component": exc.component}, []
             except MbotLabError as exc:
                 reply, out = {"ok": False, "kind": "component", "message": str(exc)}, []
             except AttributeError as exc:

@@ -368,7 +368,8 @@ def _raise_failure(reply: dict) -> None:
         return
     message = str(reply.get("message", "failed"))
     if reply.get("kind") == "stub":
-        raise StubNotImplemented(message)
+        component = reply.get("component")
+        raise StubNotImplemented(message, component if isinstance(component, str) else None)
     if reply.get("kind") == "component":
         raise ComponentError(message)
     raise ComponentError(f"the student's process failed: {message}")

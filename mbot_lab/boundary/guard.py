@@ -28,6 +28,7 @@ __all__ = ["guarded", "short_path", "failure", "stub_sentence", "contract_senten
 
 
 _SHOWN_FROM: dict[str, Any] = {"cwd": None, "aliases": {}}
+_SHORT_PATHS: dict[tuple[str, str], str] = {}   # short_path's answers, until the view changes
 
 
 def show_paths_from(cwd: str | Path, aliases: dict[str, str] | None = None) -> None:
@@ -35,6 +36,7 @@ def show_paths_from(cwd: str | Path, aliases: dict[str, str] | None = None) -> N
     process runs in a scratch directory, on a copy of the submission, but speaks to the user)."""
     _SHOWN_FROM["cwd"] = Path(cwd)
     _SHOWN_FROM["aliases"] = {str(Path(k).resolve()): str(v) for k, v in (aliases or {}).items()}
+    _SHORT_PATHS.clear()
 
 
 def short_path(path: str | Path | None) -> str:
@@ -42,13 +44,10 @@ def short_path(path: str | Path | None) -> str:
     Remembered per path and working directory: every call through the boundary names its file."""
     if path is None:
         return "?"
-    key = (str(path), str(_SHOWN_FROM["cwd"] or os.getcwd()), id(_SHOWN_FROM["aliases"]))
+    key = (str(path), str(_SHOWN_FROM["cwd"] or os.getcwd()))
     if key not in _SHORT_PATHS:
         _SHORT_PATHS[key] = _short_path(path)
     return _SHORT_PATHS[key]
-
-
-_SHORT_PATHS: dict[tuple, str] = {}
 
 
 def _short_path(path: str | Path) -> str:
@@ -99,7 +98,7 @@ def failure(component: str, qualname: str, path: str | None, exc: BaseException)
         return exc
     line = student_line(exc.__traceback__, path)
     if isinstance(exc, NotImplementedError) and line is not None:
-        return StubNotImplemented(stub_sentence(component, qualname, path))
+        return StubNotImplemented(stub_sentence(component, qualname, path), component)
     where = _where(path, line)
     if isinstance(exc, SystemExit):
         what = f"called sys.exit({exc.code!r})"

@@ -211,3 +211,20 @@ def test_plan_refuses_a_malformed_student_path(tmp_path, change, sentence):
 
 
 MAZE = Path(__file__).resolve().parents[2] / "worlds" / "astar" / "maze.map"
+
+
+def test_an_unfilled_stub_names_its_component_through_the_boundary(pristine_stubs):
+    """The grader tells "this stage's stub" from "another component this check runs" by the
+    error's component, in this process and from the student's."""
+    from mbot_lab.components import Registry
+    from mbot_lab.errors import StubNotImplemented
+
+    for isolation in ("process", "in-process"):
+        registry = Registry.from_spec("slam.resampling", pristine_stubs, project_file="/nonexistent",
+                                      isolation=isolation)
+        try:
+            with pytest.raises(StubNotImplemented) as caught:
+                registry.load("slam.resampling").low_variance_indices(np.ones(4) / 4, np.random.default_rng(0))
+        finally:
+            registry.close()
+        assert caught.value.component == "slam.resampling"
