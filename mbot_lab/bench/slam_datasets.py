@@ -83,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError:
-        seeds = [-1]
-    if min(seeds) < 0:
+        seeds = []
+    if not seeds or min(seeds) < 0:
         raise MbotLabError(f"--seeds must be comma-separated integers ≥ 0 (got {args.seeds!r})")
     out = output_folder(args.out)
     registry = registry_from_args(args)

@@ -29,7 +29,8 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from mbot_lab.components import component_names
-from mbot_lab.edition.strip import interface_names, kept_source, stub_plan, strip_source, withheld_bodies
+from mbot_lab.edition.strip import (function_body, interface_names, kept_source, stub_plan, strip_source,
+                                    withheld_bodies)
 from mbot_lab.errors import MbotLabError
 from mbot_lab.paths import output_folder
 
@@ -326,14 +327,9 @@ def _students_own(stub: str, withheld: set[str], interface: dict[str, set[str]])
 
 def _all_bodies(source: str) -> dict[str, str]:
     """Every function's body in a removed helper module."""
-    bodies = {}
-    tree = ast.parse(source)
-    for node in ast.walk(tree):
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            statements = node.body[1:] if ast.get_docstring(node) is not None else node.body
-            if statements:
-                bodies[node.name] = "".join(ast.get_source_segment(source, s, padded=True) + "\n" for s in statements)
-    return bodies
+    functions = (node for node in ast.walk(ast.parse(source))
+                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)))
+    return {fn.name: body for fn in functions if (body := function_body(source, fn))}
 
 
 def _say_which_edition(readme: Path, withheld: list[str]) -> None:

@@ -211,29 +211,29 @@ def _prune_imports(source: str, gone: frozenset[str] = frozenset()) -> str:
     return "".join(lines)
 
 
+def function_body(source: str, fn: ast.FunctionDef | ast.AsyncFunctionDef) -> str:
+    """The source of `fn`'s statements (a function parsed from `source`) without its docstring:
+    what must not appear anywhere in a student edition; "" for a body that is only a docstring."""
+    statements = fn.body[1:] if ast.get_docstring(fn, clean=False) is not None else fn.body
+    return "".join(ast.get_source_segment(source, s, padded=True) + "\n" for s in statements)
+
+
 def withheld_bodies(source: str, component: str, plan: StubPlan) -> dict[str, str]:
     """{qualified name: body source without its docstring} of everything `strip_source` replaces
     or drops in `source`."""
     tree = ast.parse(source)
     decision = _decide(tree, plan)
     bodies: dict[str, str] = {}
-
-    def body_of(fn) -> str:
-        statements = fn.body[1:] if ast.get_docstring(fn, clean=False) is not None else fn.body
-        if not statements:
-            return ""
-        return "".join(ast.get_source_segment(source, s, padded=True) + "\n" for s in statements)
-
     for i, node in enumerate(tree.body):
         what = decision[i]
         if what in ("shell", "drop") and isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            bodies[node.name] = body_of(node)
+            bodies[node.name] = function_body(source, node)
         elif what in ("class-shell", "drop", "partial") and isinstance(node, ast.ClassDef):
             chosen = plan.classes.get(node.name, ()) if what == "partial" else None
             for item in node.body:
                 if isinstance(item, (ast.FunctionDef, ast.AsyncFunctionDef)) and (
                         chosen is None or item.name in chosen):
-                    bodies[f"{node.name}.{item.name}"] = body_of(item)
+                    bodies[f"{node.name}.{item.name}"] = function_body(source, item)
     return {k: v for k, v in bodies.items() if v.strip()}
 
 

@@ -158,7 +158,7 @@ def _judge(name: str, grid, params, judges, folder: Path) -> PathJudge:
                                "edition has no reference planner to measure the path rules with")
         judge = PathJudge.load(recorded)
     g = judge.grid
-    if (g.cells.shape != grid.cells.shape or not np.array_equal(g.cells, grid.cells)
+    if (not np.array_equal(g.cells, grid.cells)
             or (g.origin_x, g.origin_y, g.meters_per_cell) != (grid.origin_x, grid.origin_y, grid.meters_per_cell)):
         raise MbotLabError(f"the judge given for grid {name!r} was measured on another map")
     if judge.params is not None:

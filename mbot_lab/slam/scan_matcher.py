@@ -94,11 +94,11 @@ def prior_std(params: MatcherParams, step) -> tuple[float, float] | None:
             params.prior_theta + params.prior_theta_per_rad * abs(float(step[2])))
 
 
-def _log_prior(dx: np.ndarray, dy: np.ndarray, dtheta: np.ndarray, prior) -> np.ndarray:
+def _log_prior(dx: np.ndarray, dy: np.ndarray, dtheta: np.ndarray, prior) -> np.ndarray | float:
     """(A, T) log of the motion prior for headings offset by `dtheta` (A,) and translations (T,)
     from the guess; 0 without a prior."""
     if prior is None:
-        return np.zeros((dtheta.shape[0], dx.shape[0]))
+        return 0.0
     sxy, sth = prior
     return -0.5 * (((dx ** 2 + dy ** 2) / sxy ** 2)[None, :] + ((dtheta / sth) ** 2)[:, None])
 
