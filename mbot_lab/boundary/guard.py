@@ -83,6 +83,20 @@ def _where(path: str | None, line: int | None) -> str:
     return short_path(path) + (f":{line}" if line else "")
 
 
+def _raising_stub(tb, component: str, qualname: str, path: str | None) -> tuple[str, str, str | None]:
+    """(component, function, file) of the stub that raised: another component's where the
+    student's code calls a stub not written yet (their gyrodometry calling the odometry stub),
+    else the one called."""
+    from mbot_lab.components import component_names
+
+    frame = list(traceback.walk_tb(tb))[-1][0]
+    raised = Path(frame.f_code.co_filename)
+    other = f"{raised.parent.name}.{raised.stem}"
+    if raised.parent.parent.name == "assignments" and other != component and other in component_names():
+        return other, frame.f_code.co_qualname, str(raised)
+    return component, qualname, path
+
+
 def stub_sentence(component: str, qualname: str, path: str | None) -> str:
     return f"{component} is still the stub: write {qualname}() in {short_path(path)}"
 
@@ -98,6 +112,7 @@ def failure(component: str, qualname: str, path: str | None, exc: BaseException)
         return exc
     line = student_line(exc.__traceback__, path)
     if isinstance(exc, NotImplementedError) and line is not None:
+        component, qualname, path = _raising_stub(exc.__traceback__, component, qualname, path)
         return StubNotImplemented(stub_sentence(component, qualname, path), component)
     where = _where(path, line)
     if isinstance(exc, SystemExit):

@@ -228,3 +228,29 @@ def test_an_unfilled_stub_names_its_component_through_the_boundary(pristine_stub
         finally:
             registry.close()
         assert caught.value.component == "slam.resampling"
+
+
+def test_a_stub_reached_from_the_students_own_code_is_named_as_that_stub(pristine_stubs, tmp_path):
+    """A gyrodometry written on top of the odometry stub: the stub that is still to write is the
+    odometry's, and the sentence says so (the grader skips the check until it is written)."""
+    import shutil
+
+    from mbot_lab.components import Registry
+    from mbot_lab.errors import StubNotImplemented
+
+    submission = tmp_path / "submission"
+    shutil.copytree(pristine_stubs, submission)
+    gyro = next(submission.rglob("odometry/gyrodometry.py"))
+    gyro.write_text(gyro.read_text() + "\n\ndef gyrodometry_step(*args, **kwargs):\n"
+                    "    from assignments.odometry.odometry import odometry_step\n"
+                    "    return odometry_step(*args, **kwargs)\n")
+    for isolation in ("process", "in-process"):
+        registry = Registry.from_spec("odometry.gyrodometry,odometry.odometry", submission,
+                                      project_file="/nonexistent", isolation=isolation)
+        try:
+            with pytest.raises(StubNotImplemented) as caught:
+                registry.load("odometry.gyrodometry").gyrodometry_step(0.0, 0.0, 0.0, 0.0)
+        finally:
+            registry.close()
+        assert caught.value.component == "odometry.odometry"
+        assert "odometry.odometry is still the stub: write odometry_step() in" in str(caught.value)
