@@ -179,23 +179,43 @@ def corner_table(table: np.ndarray, rows: slice = slice(None), cols: slice = sli
     return out
 
 
+def transform_rows(particles: np.ndarray, field: ScoreField, shift: float = 1.0) -> np.ndarray:
+    """(2N, 3) float32: every particle's pose as the rows of the map's cell coordinates of a
+    robot-frame point (u, v, 1), x rows first, then y rows:
+
+        gx_i = (cos θ_i · u − sin θ_i · v + x_i − origin_x) / res + shift
+        gy_i = (sin θ_i · u + cos θ_i · v + y_i − origin_y) / res + shift
+
+    (shift 1: the cell units of the padded table; ½ less to read between cell centres)."""
+    # float32 is ample at map resolution (≪ 1 mm over 100 m) and halves the memory traffic
+    p32 = np.asarray(particles, dtype=np.float32)
+    n = p32.shape[0]
+    inv = np.float32(1.0 / field.meters_per_cell)
+    cos = np.cos(p32[:, 2]) * inv
+    sin = np.sin(p32[:, 2]) * inv
+    rows = np.empty((2 * n, 3), dtype=np.float32)
+    rows[:n, 0], rows[:n, 1] = cos, -sin
+    rows[:n, 2] = (p32[:, 0] - np.float32(field.origin_x)) * inv + np.float32(shift)
+    rows[n:, 0], rows[n:, 1] = sin, cos
+    rows[n:, 2] = (p32[:, 1] - np.float32(field.origin_y)) * inv + np.float32(shift)
+    return rows
+
+
+def homogeneous(local_endpoints: np.ndarray) -> np.ndarray:
+    """(3, M) float32 columns (u, v, 1) of (M, 2) robot-frame endpoints."""
+    columns = np.ones((3, np.shape(local_endpoints)[0]), dtype=np.float32)
+    columns[:2] = np.asarray(local_endpoints, dtype=np.float32).T
+    return columns
+
+
 def endpoint_grid_coords(particles: np.ndarray, local_endpoints: np.ndarray,
                          field: ScoreField) -> tuple[np.ndarray, np.ndarray]:
     """(gx, gy), each (N, M) float32: every particle's beam endpoints in cell units of the padded
-    table (cell (i, j) of the padded table spans [i, i+1) × [j, j+1)), clamped to the padding."""
-    # float32 is ample at map resolution (≪ 1 mm over 100 m) and halves the memory traffic
-    particles = np.asarray(particles, dtype=np.float32)
-    inv = np.float32(1.0 / field.meters_per_cell)
-    c = (np.cos(particles[:, 2]) * inv)[:, None]
-    s = (np.sin(particles[:, 2]) * inv)[:, None]
-    u = np.asarray(local_endpoints[:, 0], dtype=np.float32)[None, :]
-    v = np.asarray(local_endpoints[:, 1], dtype=np.float32)[None, :]
-    gx = c * u
-    gx -= s * v
-    gx += ((particles[:, 0] - np.float32(field.origin_x)) * inv + np.float32(1.0))[:, None]
-    gy = s * u
-    gy += c * v
-    gy += ((particles[:, 1] - np.float32(field.origin_y)) * inv + np.float32(1.0))[:, None]
+    table (cell (i, j) of the padded table spans [i, i+1) × [j, j+1)), clamped to the padding:
+    one matrix product of `transform_rows` and the `homogeneous` endpoints."""
+    n = np.shape(particles)[0]
+    coords = np.matmul(transform_rows(particles, field), homogeneous(local_endpoints))
+    gx, gy = coords[:n], coords[n:]
     np.clip(gx, 0.0, field.width + 1.0, out=gx)
     np.clip(gy, 0.0, field.height + 1.0, out=gy)
     return gx, gy
@@ -259,11 +279,12 @@ class _Buffers(threading.local):
     def get(self, n: int, m: int):
         if n * m > self.size:
             self.size = n * m
-            self.gx, self.gy, self.t = (np.empty(n * m, dtype=np.float32) for _ in range(3))
-            self.ix = np.empty(n * m, dtype=np.int32)
-            self.iy = np.empty(n * m, dtype=np.int32)
+            self.g = np.empty(2 * n * m, dtype=np.float32)      # gx rows, then gy rows
+            self.i = np.empty(2 * n * m, dtype=np.int32)
+            self.t = np.empty(n * m, dtype=np.float32)
             self.q = np.empty(n * m, dtype=np.complex128)  # 4 float32 corner coefficients each
-        return [a[: n * m].reshape(n, m) for a in (self.gx, self.gy, self.t, self.ix, self.iy, self.q)]
+        g, i = self.g[: 2 * n * m].reshape(2 * n, m), self.i[: 2 * n * m].reshape(2 * n, m)
+        return g, i, self.t[: n * m].reshape(n, m), self.q[: n * m].reshape(n, m)
 
 
 _BUFFERS = _Buffers()
@@ -273,10 +294,11 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
                    params: SensorParams = SensorParams()) -> np.ndarray:
     """(N,) log-weights of (N, 3) particles for a scan's (M, 2) endpoints in the robot frame.
 
-    The endpoints are scored a block of particles at a time in reused float32 buffers: one gather
-    of the cell's score, or with ``interpolate`` one gather of the four bilinear coefficients of
-    the endpoint's square (`corner_table`), value = a + tx·(b + ty·d) + ty·c. Equal to
-    `plain_log_likelihood` to float32 precision.
+    The endpoints are scored a block of particles at a time in reused buffers: the block's cell
+    coordinates are one matrix product (`transform_rows` · `homogeneous`), then one gather of the
+    cell's score, or with ``interpolate`` one gather of the four bilinear coefficients of the
+    endpoint's square (`corner_table`), value = a + tx·(b + ty·d) + ty·c. Equal to
+    `plain_log_likelihood` to float32 precision (the same cells exactly).
     """
     endpoints = np.asarray(local_endpoints, dtype=float)[:: max(1, params.beam_stride)]
     particles = np.asarray(particles, dtype=float)
@@ -285,17 +307,9 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
         return np.zeros(n)
     if params.interpolate and field.corners is None:
         return plain_log_likelihood(particles, local_endpoints, field, params)
-    # the same float32 arithmetic as `endpoint_grid_coords`, so the cells read are the same
-    u = endpoints[:, 0].astype(np.float32)
-    v = endpoints[:, 1].astype(np.float32)
-    p32 = particles.astype(np.float32)
-    inv = np.float32(1.0 / field.meters_per_cell)
     # cell coordinates of the padded table, less ½ when reading between cell centres
-    shift = np.float32(0.5 if params.interpolate else 1.0)
-    cos = np.cos(p32[:, 2]) * inv
-    sin = np.sin(p32[:, 2]) * inv
-    ox = (p32[:, 0] - np.float32(field.origin_x)) * inv + shift
-    oy = (p32[:, 1] - np.float32(field.origin_y)) * inv + shift
+    columns = homogeneous(endpoints)
+    shift = 0.5 if params.interpolate else 1.0
     sums = np.empty(n)
     rows = max(1, BLOCK // m)
     if params.interpolate:
@@ -306,18 +320,13 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
         stride, x_max, y_max = np.int32(field.width + 2), field.width + 1.0, field.height + 1.0
     for r0 in range(0, n, rows):
         r1 = min(n, r0 + rows)
-        gx, gy, t, ix, iy, q = _BUFFERS.get(r1 - r0, m)
-        c, s = cos[r0:r1, None], sin[r0:r1, None]
-        np.multiply(c, u, out=gx)
-        np.multiply(s, v, out=t)
-        gx -= t
-        gx += ox[r0:r1, None]
-        np.multiply(s, u, out=gy)
-        np.multiply(c, v, out=t)
-        gy += t
-        gy += oy[r0:r1, None]
+        k = r1 - r0
+        g, i, t, q = _BUFFERS.get(k, m)
+        np.matmul(transform_rows(particles[r0:r1], field, shift), columns, out=g)
+        gx, gy = g[:k], g[k:]
         np.clip(gx, 0.0, x_max, out=gx)
         np.clip(gy, 0.0, y_max, out=gy)
+        ix, iy = i[:k], i[k:]
         if params.interpolate:
             np.floor(gx, out=t)
             gx -= t                                   # tx
@@ -327,8 +336,8 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
             np.copyto(iy, t, casting="unsafe")
             iy *= stride
             iy += ix
-            corners.take(iy, out=q)
-            abcd = q.view(np.float32).reshape(r1 - r0, m, 4)
+            corners.take(iy, out=q, mode="clip")
+            abcd = q.view(np.float32).reshape(k, m, 4)
             np.multiply(gy, abcd[..., 3], out=t)
             t += abcd[..., 1]
             t *= gx
@@ -336,10 +345,11 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
             np.multiply(gy, abcd[..., 2], out=gx)
             t += gx
         else:
-            np.copyto(ix, gx, casting="unsafe")       # floor: the coordinates are ≥ 0
-            np.copyto(iy, gy, casting="unsafe")
+            np.copyto(i, g, casting="unsafe")         # floor: the coordinates are ≥ 0
             iy *= stride
             iy += ix
-            flat.take(iy, out=t)
+            # every index is inside the table (the coordinates are clamped): "clip" skips the
+            # bounds check that "raise" makes on every read
+            flat.take(iy, out=t, mode="clip")
         t.sum(axis=1, dtype=np.float64, out=sums[r0:r1])
     return _log_weights(sums, field, params)

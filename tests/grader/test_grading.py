@@ -287,8 +287,8 @@ MUTANTS = {
         "std = np.array([max(params.k1 * abs(alpha), params.min_rotation_std),\n                    max(params.k2 * abs(ds), params.min_translation_std),\n                    max(params.k1 * abs(rot2), params.min_rotation_std)])",
         "std = np.array([params.k1 * abs(alpha), params.k2 * abs(ds), params.k1 * abs(rot2)])", "sample_action_statistics"),
     "sensor model endpoints rotated the wrong way": ("slam.sensor_model",
-        "        np.multiply(s, v, out=t)\n        gx -= t\n",
-        "        np.multiply(s, v, out=t)\n        gx += t\n", "log_likelihood"),
+        "    rows[:n, 0], rows[:n, 1] = cos, -sin\n",
+        "    rows[:n, 0], rows[:n, 1] = cos, sin\n", "log_likelihood"),
     "sensor model every beam": ("slam.sensor_model",
         "endpoints = np.asarray(local_endpoints, dtype=float)[:: max(1, params.beam_stride)]\n"
         "    particles = np.asarray(particles, dtype=float)",
