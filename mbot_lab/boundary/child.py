@@ -1,7 +1,8 @@
 """The student's process: it imports the student's files and answers calls from the parent.
 
-Started by `mbot_lab.boundary.client.StudentProcess` as ``python -m mbot_lab.boundary.child SPEC``
-with two pipes. It confines itself first (`mbot_lab.boundary.sandbox`), then serves requests —
+Forked for `mbot_lab.boundary.client.StudentProcess` by the warm parent of student processes,
+`mbot_lab.boundary.zygote` (or started alone as ``python -m mbot_lab.boundary.child SPEC``), with
+two pipes. It confines itself first (`mbot_lab.boundary.sandbox`), then serves requests —
 ``load`` a component, ``call`` a function or method, ``getattr`` / ``setattr`` on an object it
 holds — one at a time, each answered by one frame (`mbot_lab.boundary.wire`). Student code runs
 behind the in-process guard (`mbot_lab.boundary.guard`), so a failure comes back as the same
@@ -237,18 +238,23 @@ def _first_line(obj) -> int | None:
         return None
 
 
-def main(argv: list[str]) -> int:
-    spec = json.loads(argv[0])
+def preload() -> None:
+    """Import everything the stack imports, before Landlock closes the rest of the filesystem
+    (`mbot_lab.boundary.zygote` does it once for all the student processes it forks)."""
+    import scipy.ndimage, scipy.sparse, scipy.sparse.csgraph  # noqa: E401,F401
+    for name in component_names():
+        importlib.import_module(f"mbot_lab.{name}")
+
+
+def run(spec: dict) -> int:
+    """Confine this process (imports done: `preload`), load the student's modules and serve the
+    parent over the two pipes of ``spec["fds"]``."""
     rfd, wfd = spec["fds"]
     try:
         scratch = Path.cwd()
         limits = sandbox.Limits(**{k: tuple(v) if k == "readable" else v
                                    for k, v in spec["limits"].items()})
         sandbox.enter(limits, scratch)
-        # everything the stack imports, before Landlock closes the rest of the filesystem
-        import scipy.ndimage, scipy.sparse, scipy.sparse.csgraph  # noqa: E401,F401
-        for name in component_names():
-            importlib.import_module(f"mbot_lab.{name}")
         if limits.landlock:
             sandbox.restrict_filesystem(scratch, limits.readable)
         submission = spec.get("submission")
@@ -261,6 +267,17 @@ def main(argv: list[str]) -> int:
     send(wfd, {"ready": True}, [])
     Server(registry, rfd, wfd).serve()
     return 0
+
+
+def main(argv: list[str]) -> int:
+    """``python -m mbot_lab.boundary.child SPEC``: one student process started on its own."""
+    spec = json.loads(argv[0])
+    try:
+        preload()
+    except BaseException as exc:  # noqa: B036 - say why, whatever it was
+        send(spec["fds"][1], {"ready": False, "message": f"{type(exc).__name__}: {exc}"}, [])
+        return 1
+    return run(spec)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ import math
 import os
 import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import threading
@@ -36,7 +35,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from mbot_lab.boundary import guard
+from mbot_lab.boundary import guard, zygote
 from mbot_lab.boundary.contracts import ContractViolation, check_result
 from mbot_lab.boundary.sandbox import Limits, child_environment, remove_pids_cgroup
 from mbot_lab.boundary.wire import Codec, FrameReader, WireError, send
@@ -82,7 +81,7 @@ class StudentProcess:
         self.boundary_cpu_s = 0.0
         self.peak_rss: int | None = None      # of the last process that ended
         self._oom_kills = 0
-        self._proc: subprocess.Popen | None = None
+        self._pid: int | None = None
         self._scratch: Path | None = None
         self._modules: dict[str, RemoteModule] = {}
         self._release: list[int] = []
@@ -106,7 +105,7 @@ class StudentProcess:
 
     @property
     def pid(self) -> int | None:
-        return self._proc.pid if self._proc is not None else None
+        return self._pid
 
     def _start(self) -> None:
         scratch = Path(tempfile.mkdtemp(prefix="mbot-lab-student-"))
@@ -124,26 +123,26 @@ class StudentProcess:
         spec = {"fds": [to_child, to_parent], "student": sorted(self.student),
                 "submission": str(submission) if submission is not None else None, "limits": limits,
                 "cwd": str(view or Path.cwd()), "aliases": aliases}
-        out = None
-        if self.output is not None:
-            out = open(self.output, "ab")
-        else:
-            try:
-                sys.stderr.fileno()
-            except (AttributeError, ValueError, OSError):
-                out = subprocess.DEVNULL
+        # the student's prints: the output file, else this process's stderr, else nowhere
+        opened = None
         try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "mbot_lab.boundary.child", json.dumps(spec)],
-                stdin=subprocess.DEVNULL, stdout=out if out is not None else sys.stderr.fileno(),
-                stderr=out if out is not None else sys.stderr.fileno(), cwd=scratch,
-                env=child_environment(scratch), pass_fds=(to_child, to_parent),
-                start_new_session=True, close_fds=True)
+            if self.output is not None:
+                opened = output = os.open(self.output, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+            else:
+                try:
+                    output = sys.stderr.fileno()
+                except (AttributeError, ValueError, OSError):
+                    opened = output = os.open(os.devnull, os.O_WRONLY)
+            self._pid = zygote.shared().spawn(spec, scratch, child_environment(scratch),
+                                              (to_child, to_parent, output), STARTUP_TIMEOUT_S)
+        except OSError as exc:
+            for fd in (from_parent, from_child):
+                os.close(fd)
+            shutil.rmtree(scratch, ignore_errors=True)
+            raise MbotLabError(f"the process for the student's code did not start: {exc}") from None
         finally:
-            os.close(to_child)
-            os.close(to_parent)
-            if hasattr(out, "close"):
-                out.close()
+            for fd in (to_child, to_parent) + ((opened,) if opened is not None else ()):
+                os.close(fd)
         self._write, self._read, self._scratch = from_parent, from_child, scratch
         self._oom_kills = _oom_kills()
         self._reader = FrameReader(from_child)
@@ -163,16 +162,16 @@ class StudentProcess:
 
     def _kill(self) -> int | None:
         """End the student's process (and its group); its exit status, negative for a signal."""
-        proc, self._proc = self._proc, None
+        pid, self._pid = self._pid, None
         status = None
-        if proc is not None:
-            if proc.returncode is None:     # not reaped: the pid (maybe a zombie) is still its own
-                try:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                except (ProcessLookupError, PermissionError):
-                    pass
-            status = self._reap(proc)
-            _kill_cgroup(proc.pid)
+        if pid is not None:
+            # not reaped yet: the pid (maybe a zombie) is still the student process's own
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            status = self._reap(pid)
+            _kill_cgroup(pid)
             for fd in (self._write, self._read):
                 try:
                     os.close(fd)
@@ -183,22 +182,14 @@ class StudentProcess:
             self._scratch = None
         return status
 
-    def _reap(self, proc: subprocess.Popen) -> int | None:
+    def _reap(self, pid: int) -> int | None:
         """Wait (up to 5 s) for the killed process; its exit status (negative for a signal), and
         the most memory it held in `self.peak_rss` (bytes, from the kernel's account of it)."""
-        deadline = time.monotonic() + 5
-        self.peak_rss = None
-        while proc.returncode is None and time.monotonic() < deadline:
-            try:
-                pid, wait_status, usage = os.wait4(proc.pid, os.WNOHANG)
-            except ChildProcessError:
-                return proc.poll()
-            if pid:
-                proc.returncode = os.waitstatus_to_exitcode(wait_status)
-                self.peak_rss = usage.ru_maxrss * 1024    # KiB on Linux
-                break
-            time.sleep(0.005)
-        return proc.returncode
+        try:
+            status, self.peak_rss = zygote.shared().reap(pid, 5.0)
+        except OSError:
+            status, self.peak_rss = None, None
+        return status
 
     def close(self) -> None:
         with self._lock:
@@ -209,7 +200,7 @@ class StudentProcess:
     def _request(self, header: dict, buffers: list[bytes], component: str, what: str,
                  timeout: float) -> tuple[dict, list[memoryview]]:
         with self._lock:
-            if self._proc is None:
+            if self._pid is None:
                 self._start()
             if self._release:
                 header["release"], self._release = self._release, []
@@ -249,7 +240,7 @@ class StudentProcess:
     def load(self, component: str) -> "RemoteModule":
         """The student's module of `component`, as seen from this process."""
         with self._lock:
-            if self._proc is None:
+            if self._pid is None:
                 self._start()
             module = self._modules.get(component)
             if module is None:

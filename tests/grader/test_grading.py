@@ -441,13 +441,24 @@ def test_hostile_code_scores_no_more_than_the_stubs_and_leaves_nothing(tmp_path,
 
 
 def _processes(tmp_path: Path) -> set[int]:
-    """The student processes (and their forks) of this test: their command line names its folder."""
-    return {int(p) for p in os.listdir("/proc") if p.isdigit()
-            and "mbot_lab.boundary.child" in _cmdline(p) and str(tmp_path) in _cmdline(p)}
+    """The student processes of this test process and their forks: every descendant of its
+    warm parent of student processes (their subreaper: a fork that left its session is
+    reparented there)."""
+    from mbot_lab.boundary import zygote
 
-
-def _cmdline(pid: str) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-    except OSError:
-        return ""
+    proc = zygote.shared()._proc
+    if proc is None:
+        return set()
+    parents = {}
+    for p in os.listdir("/proc"):
+        if p.isdigit():
+            try:
+                stat = Path(f"/proc/{p}/stat").read_text()
+            except OSError:
+                continue
+            parents[int(p)] = int(stat.rsplit(")", 1)[1].split()[1])
+    found, frontier = set(), {proc.pid}
+    while frontier:
+        frontier = {pid for pid, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
