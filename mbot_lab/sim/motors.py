@@ -74,11 +74,27 @@ class Motor:
 
     def __init__(self, params: MotorParams):
         self.params = params
-        self.duty = 0.0
         self.speed = 0.0  # [m/s]
+        self.duty = 0.0
+        self._lag = (None, 0.0)     # (dt, 1 − exp(−dt/τ)) of the last step
+
+    @property
+    def duty(self) -> float:
+        return self._duty
+
+    @duty.setter
+    def duty(self, duty: float) -> None:
+        # the steady speed changes only with the duty (the Pico sets it at its control rate, the
+        # physics steps eight times as often): computed here, once per new duty
+        self._duty = duty
+        self._target = self.params.steady_speed(duty)
 
     def step(self, dt: float) -> float:
-        """Advance the first-order lag by `dt` [s]; returns the new speed [m/s]."""
-        target = self.params.steady_speed(self.duty)
-        self.speed += (target - self.speed) * (1.0 - math.exp(-dt / self.params.tau))
+        """Advance the first-order lag by `dt` [s]; returns the new speed [m/s]:
+        v ← v + (v_ss(d) − v)·(1 − exp(−dt/τ))."""
+        last_dt, gain = self._lag
+        if dt != last_dt:
+            gain = 1.0 - math.exp(-dt / self.params.tau)
+            self._lag = (dt, gain)
+        self.speed += (self._target - self.speed) * gain
         return self.speed

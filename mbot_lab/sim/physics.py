@@ -60,22 +60,29 @@ class Physics:
         self.shape.friction = 0.3
         self.shape.filter = pymunk.ShapeFilter(categories=ROBOT_CATEGORY)
         self.space.add(self.body, self.shape)
+        self._read_pose()
         self.ray_filter = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ ROBOT_CATEGORY)
         """Segment queries with this filter see the walls and never the robot's own disc."""
 
     def step(self, v: float, w: float, dt: float) -> None:
         """Drive the body at forward speed v [m/s] and turn rate w [rad/s] for dt [s]."""
         body = self.body
-        angle = body.angle
+        angle = self._pose[2]
         body.velocity = (v * math.cos(angle), v * math.sin(angle))
         body.angular_velocity = w
         self.space.step(dt)
+        self._read_pose()
 
     @property
     def pose(self) -> tuple[float, float, float]:
         """(x, y, θ) with θ unwrapped (continuous), for interpolation."""
+        return self._pose
+
+    def _read_pose(self) -> None:
+        # the body moves only in `step` and `teleport`: read it there, once (the simulator reads
+        # the pose at every step for the lidar's history and at 100 Hz for the true pose)
         x, y = self.body.position
-        return x, y, self.body.angle
+        self._pose = (x, y, self.body.angle)
 
     @property
     def twist(self) -> tuple[float, float]:
@@ -90,6 +97,7 @@ class Physics:
         self.body.velocity = (0.0, 0.0)
         self.body.angular_velocity = 0.0
         self.space.reindex_shapes_for_body(self.body)
+        self._read_pose()
 
     def cast(self, origins: np.ndarray, directions: np.ndarray, max_range: float) -> np.ndarray:
         """Distance [m] to the first wall along each ray, np.inf where none within max_range.
