@@ -20,7 +20,7 @@ prints JSON with:
   that are not installed (``pip install mbot-lab[bench]``) are skipped.
 - ``one_shot`` (when tcod is installed and the planner module has ``plan_cells`` and
   ``CellSearch``): the same found
-  cases on the blocked cells, each ``plan_cells`` call on a fresh grid (its jump tables built per
+  cases on the blocked cells, each ``plan_cells`` call on a fresh grid (its jumps set up per
   call) against tcod's graph set-up + search, and a prepared ``CellSearch`` against tcod's search
   alone: per-case medians of CPU time (the thread's: a shared machine's other work does not
   count), their medians over the cases, and the ratios (targets: one-shot ≤ tcod set-up + search,

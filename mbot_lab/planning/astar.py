@@ -192,11 +192,12 @@ def plan_cells(blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int
         minimal length (straight step 1, diagonal √2); None when start or goal is outside the grid
         or blocked, or they are not connected.
 
-    `a_star` without a wall cost, by its fast path (`mbot_lab.planning.jps.CellSearch`, without
-    labelling the components for one query); keep a `CellSearch` (or a `Planner`) to plan again on
-    the same grid without preparing it again.
+    `a_star` without a wall cost, by its fast path (`mbot_lab.planning.jps.CellSearch`, set up for
+    one query: no components labelled, the jumps scanned instead of tabled); keep a
+    `CellSearch` (or a `Planner`) to plan again on the same grid without preparing it again.
     """
-    return CellSearch(np.asarray(blocked, dtype=bool), components=False).path(start, goal, diagonal)
+    return CellSearch(np.asarray(blocked, dtype=bool), components=False, tables=False).path(
+        start, goal, diagonal)
 
 
 # -- the planner in metres -------------------------------------------------------------------------
@@ -243,9 +244,11 @@ class Planner:
 
     @property
     def search(self) -> CellSearch:
-        """The shortest-path search of this map's blocked cells (components, jump tables)."""
+        """The shortest-path search of this map's blocked cells (components, jumps): scanning for
+        its jumps until `prepare` builds their tables, since a planner made for a map that changes
+        (the explorer's, one per map) plans only a few times on it."""
         if self._search is None:
-            self._search = CellSearch(self.blocked)
+            self._search = CellSearch(self.blocked, tables=False)
         return self._search
 
     @property
@@ -255,8 +258,9 @@ class Planner:
 
     def prepare(self) -> "Planner":
         """Compute now what plans on this map need (components, jump tables, cost graph), as the
-        course's ``setMap`` does, so that the first plan is not slower than the others."""
-        self.search.tables
+        course's ``setMap`` does, so that the first plan is not slower than the others and every
+        plan reads its jumps from tables."""
+        self.search.prepare()
         if self.params.wall_weight > 0:
             self.graph()
         return self
