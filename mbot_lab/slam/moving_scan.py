@@ -16,6 +16,9 @@ staff SLAM of those logs stamps its pose at the scan's last beam, i.e. utime is 
 revolution). Beams at or below the minimum range are dropped (no return); beams at or beyond the
 maximum range are kept as *misses* (free space up to the maximum range, no hit).
 
+`moving_scan` computes the correction in a few passes over the beams; `plain_moving_scan` writes
+it out with `beam_times` and `interpolate_pose`, and the two return the same arrays bit for bit.
+
 `ScanTiming` holds one lidar's timing for the SLAM node: the time a scan's pose is estimated for
 (`ScanTiming.scan_time`) and the revolution each scan's beams are spread over (`ScanTiming.beams`,
 and `ScanTiming.first_beams` for the first scan, which has no previous scan pose).
@@ -23,6 +26,7 @@ and `ScanTiming.first_beams` for the first scan, which has no previous scan pose
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,6 +83,83 @@ def moving_scan(scan: LidarScan, prev_pose, prev_utime: int, pose, *, angle_sign
                 min_range: float = 0.1, max_range: float = 8.0,
                 period_us: float | None = None) -> MovingScan:
     """The beams of `scan` in the world frame, each from the pose interpolated at its time.
+
+    Args:
+        scan: the revolution; its utime is the time of `pose`.
+        prev_pose, prev_utime: (3,) pose at the previous scan and its utime [µs].
+        pose: (3,) pose at ``scan.utime``.
+        angle_sign: +1 when a beam at sensor angle θ points at heading + θ, −1 for heading − θ.
+        min_range, max_range: [m]; ranges ≤ min_range are dropped, ≥ max_range become misses.
+        period_us: the revolution period; default the gap ``scan.utime − prev_utime``.
+
+    The arrays of `plain_moving_scan`, bit for bit, in fewer passes: the poses are interpolated
+    as three rows (x, y, θ) and wrapped in place, spread beam times are `beam_times`' stamps
+    truncated in float64 as its int64 cast truncates them (the same numbers: a stamp is below
+    2⁵³ µs), and a scan whose every range is finite and above min_range is not filtered.
+    """
+    ranges = np.asarray(scan.ranges, dtype=float)
+    thetas = np.asarray(scan.thetas, dtype=float)
+    times = np.asarray(scan.times, dtype=np.int64)
+    utime, n = scan.utime, ranges.shape[0]
+    if period_us is None or period_us <= 0:
+        period_us = float(utime - prev_utime) if utime > prev_utime else 2.0e5
+    start = utime - period_us if prev_utime >= utime else prev_utime
+    if n and times.shape == (n,) and np.maximum.reduce(times) - np.minimum.reduce(times) >= 0.25 * period_us:
+        t = times.astype(float)
+    else:
+        t = _spread(n) * period_us
+        t += utime - period_us
+        np.trunc(t, out=t)
+    if not (n and np.minimum.reduce(ranges) > min_range and np.maximum.reduce(ranges) < np.inf):
+        keep = np.isfinite(ranges) & (ranges > min_range)
+        ranges, thetas, t = ranges[keep], thetas[keep], t[keep]
+    ranges = np.minimum(ranges, max_range)
+    hit = ranges < max_range
+    # interpolate_pose, as rows x, y, θ: p_i = p_prev + u_i · (p_cur − p_prev), θ wrapped
+    pose0 = np.asarray(prev_pose, dtype=float)
+    delta = np.asarray(pose, dtype=float) - pose0
+    delta[2] = wrap_angle(delta[2])
+    span = float(utime - start)
+    if span > 0:
+        t -= start
+        t /= span
+        u = np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)
+    else:
+        u = np.ones(ranges.shape[0])
+    rows = delta[:, None] * u
+    rows += pose0[:, None]
+    phi = rows[2]
+    np.subtract(np.pi, np.mod(np.subtract(np.pi, phi, out=phi), 2.0 * np.pi, out=phi), out=phi)
+    if angle_sign == 1:
+        phi += thetas
+    elif angle_sign == -1:
+        phi -= thetas
+    else:
+        phi += angle_sign * thetas
+    origins = rows.T.copy()
+    endpoints = np.empty((ranges.shape[0], 2))
+    # cos and sin of the same strided column as plain_moving_scan, so that the same loop runs
+    np.multiply(ranges, np.cos(origins[:, 2]), out=endpoints[:, 0])
+    np.multiply(ranges, np.sin(origins[:, 2]), out=endpoints[:, 1])
+    endpoints[:, 0] += rows[0]
+    endpoints[:, 1] += rows[1]
+    return MovingScan(int(utime), origins, ranges, endpoints, hit)
+
+
+@functools.lru_cache(maxsize=8)
+def _spread(n: int) -> np.ndarray:
+    """(n,) read-only (1 … n) / n, `beam_times`' even spread of n beams over a revolution."""
+    steps = np.arange(1, n + 1, dtype=float) / max(n, 1)
+    steps.flags.writeable = False
+    return steps
+
+
+def plain_moving_scan(scan: LidarScan, prev_pose, prev_utime: int, pose, *, angle_sign: int = 1,
+                      min_range: float = 0.1, max_range: float = 8.0,
+                      period_us: float | None = None) -> MovingScan:
+    """`moving_scan` written out as the module's docstring states it (`beam_times`,
+    `interpolate_pose`); `moving_scan` returns the same arrays bit for bit
+    (tests/slam/test_mapping.py).
 
     Args:
         scan: the revolution; its utime is the time of `pose`.

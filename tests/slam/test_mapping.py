@@ -1,13 +1,13 @@
 """Mapping: Bresenham rays, the log-odds update, the moving-scan correction, and the golden map."""
 
 import numpy as np
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from mbot_lab.messages import LidarScan
 from mbot_lab.metrics import compare_maps
 from mbot_lab.paths import CONVEX_LOG, MAPS
-from mbot_lab.slam.mapping import MappingParams, bresenham_rays, update_map
-from mbot_lab.slam.moving_scan import MovingScan, moving_scan
+from mbot_lab.slam.mapping import MappingParams, bresenham_rays, plain_update_map, update_map
+from mbot_lab.slam.moving_scan import MovingScan, moving_scan, plain_moving_scan
 from mbot_lab.occupancy_grid import OccupancyGrid
 
 coords = st.integers(-40, 40)
@@ -139,3 +139,57 @@ def test_the_update_is_each_cells_summed_change_clamped_once(seed, beams, hit_mi
             touched[y * grid.width + x] = True
     expected = np.where(touched, np.clip(before.reshape(-1) + change, -127, 127), before.reshape(-1))
     assert np.array_equal(grid.cells.reshape(-1), expected)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 400), st.sampled_from([(3, 1), (127, 127), (0, 5), (5, 0)]),
+       st.sampled_from([0.3, 1.5, 4.0, 60.0]), st.booleans())
+def test_the_fast_update_is_the_plain_update_cell_for_cell(seed, beams, hit_miss, reach, moving):
+    # update_map (the scan's box, packed counts, one table read) against plain_update_map
+    # (bresenham_rays, np.add.at, clamp): origins inside and outside the map, rays of no length,
+    # rays leaving the map and far beyond it, cells at -128 and 127, saturating steps
+    rng = np.random.default_rng(seed)
+    grid = OccupancyGrid.empty(3.0, 2.0, 0.05)
+    grid.cells[:] = rng.choice([-128, -127, -1, 0, 1, 126, 127], grid.cells.shape) if rng.random() < 0.5 \
+        else rng.integers(-128, 128, grid.cells.shape)
+    origin = rng.uniform(-1.8, 1.8, 2) * np.array([1.0, 0.7])
+    origins = np.tile([origin[0], origin[1], 0.0], (beams, 1))
+    if moving:     # each beam from its own pose along a short drive
+        origins[:, :2] += np.linspace(0.0, 1.0, beams)[:, None] * rng.uniform(-0.3, 0.3, 2)
+    ends = origins[:, :2] + rng.uniform(-reach, reach, (beams, 2)) * (rng.random((beams, 1)) < 0.9)
+    scan = MovingScan(1, origins, np.hypot(*(ends - origins[:, :2]).T), ends, rng.random(beams) < 0.7)
+    params = MappingParams(*hit_miss)
+    fast, plain = grid.copy(), grid.copy()
+    for _ in range(2):    # the second scan meets the sums of the first
+        update_map(fast, scan, params)
+        plain_update_map(plain, scan, params)
+        assert np.array_equal(fast.cells, plain.cells)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 300), st.booleans(), st.sampled_from([1, -1]),
+       st.sampled_from([None, 0.0, 2.0e5, 1.3e5]), st.sampled_from([-300_000, -200_000, -90_000, 0, 50_000]),
+       st.booleans())
+def test_the_fast_moving_scan_is_the_plain_one_bit_for_bit(seed, n, real_times, angle_sign, period_us, prev_gap,
+                                                           dirty):
+    # moving_scan against plain_moving_scan (beam_times, interpolate_pose): the same arrays with
+    # the same layout, for degenerate and real beam times, dropped and clipped ranges, a previous
+    # scan before, at or after this one, and headings across ±π
+    rng = np.random.default_rng(seed)
+    utime = 1_512_764_649_604_918 + int(rng.integers(0, 10**6))
+    ranges = rng.uniform(0.0, 10.0, n)
+    if dirty and n:
+        ranges[rng.random(n) < 0.1] = rng.choice([np.nan, np.inf, -np.inf, 0.05, 8.19, 20.0])
+    thetas = np.sort(rng.uniform(-np.pi, np.pi, n))
+    times = utime - (np.linspace(200_000, 0, n) if real_times else np.arange(n)[::-1]).astype(np.int64)
+    scan = LidarScan(utime, ranges, thetas, times, np.zeros(n))
+    pose = np.array([rng.uniform(-5, 5), rng.uniform(-5, 5), rng.choice([3.1, -3.1, 0.3])])
+    prev_pose = pose - np.array([0.1, -0.05, rng.choice([-0.2, 0.2, 6.2])])
+    kw = dict(angle_sign=angle_sign, min_range=0.1, max_range=8.19, period_us=period_us)
+    fast = moving_scan(scan, prev_pose, utime + prev_gap, pose, **kw)
+    plain = plain_moving_scan(scan, prev_pose, utime + prev_gap, pose, **kw)
+    assert fast.utime == plain.utime
+    for name in ("origins", "ranges", "endpoints", "hit"):
+        a, b = getattr(fast, name), getattr(plain, name)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.strides == b.strides
+        assert np.array_equal(a, b), name
