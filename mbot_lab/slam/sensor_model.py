@@ -271,6 +271,18 @@ def _log_weights(sums: np.ndarray, field: ScoreField, params: SensorParams) -> n
 BLOCK = 1 << 15
 
 
+def _may_leave(transform: np.ndarray, columns: np.ndarray, field: ScoreField, x_max: float,
+               y_max: float) -> bool:
+    """False when every endpoint's cell coordinates are sure to lie in [0, x_max] × [0, y_max]
+    (no clamping needed): the particles' cell coordinates (the rows' last column) stay a scan's
+    reach (its farthest endpoint, in cells, plus one for float32 rounding) inside those bounds."""
+    n = transform.shape[0] // 2
+    reach = float(np.sqrt(np.max(columns[0] ** 2 + columns[1] ** 2))) / field.meters_per_cell + 1.0
+    x, y = transform[:n, 2], transform[n:, 2]
+    return not (x.min() >= reach and x.max() <= x_max - reach
+                and y.min() >= reach and y.max() <= y_max - reach)
+
+
 class _Buffers(threading.local):
     """Per-thread work arrays for `log_likelihood`, one block's worth, grown on demand."""
 
@@ -295,10 +307,11 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
     """(N,) log-weights of (N, 3) particles for a scan's (M, 2) endpoints in the robot frame.
 
     The endpoints are scored a block of particles at a time in reused buffers: the block's cell
-    coordinates are one matrix product (`transform_rows` · `homogeneous`), then one gather of the
-    cell's score, or with ``interpolate`` one gather of the four bilinear coefficients of the
-    endpoint's square (`corner_table`), value = a + tx·(b + ty·d) + ty·c. Equal to
-    `plain_log_likelihood` to float32 precision (the same cells exactly).
+    coordinates are two matrix products (its x and y rows of `transform_rows` · `homogeneous`),
+    then one gather of the cell's score, or with ``interpolate`` one gather of the four bilinear
+    coefficients of the endpoint's square (`corner_table`), value = a + tx·(b + ty·d) + ty·c. The
+    coordinates are clamped to the table only when some endpoint can leave it (`_may_leave`).
+    Equal to `plain_log_likelihood` to float32 precision (the same cells exactly).
     """
     endpoints = np.asarray(local_endpoints, dtype=float)[:: max(1, params.beam_stride)]
     particles = np.asarray(particles, dtype=float)
@@ -318,14 +331,18 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
     else:
         flat = field.table.reshape(-1)
         stride, x_max, y_max = np.int32(field.width + 2), field.width + 1.0, field.height + 1.0
+    transform = transform_rows(particles, field, shift)
+    clamp = _may_leave(transform, columns, field, x_max, y_max)
     for r0 in range(0, n, rows):
         r1 = min(n, r0 + rows)
         k = r1 - r0
         g, i, t, q = _BUFFERS.get(k, m)
-        np.matmul(transform_rows(particles[r0:r1], field, shift), columns, out=g)
         gx, gy = g[:k], g[k:]
-        np.clip(gx, 0.0, x_max, out=gx)
-        np.clip(gy, 0.0, y_max, out=gy)
+        np.matmul(transform[r0:r1], columns, out=gx)
+        np.matmul(transform[n + r0:n + r1], columns, out=gy)
+        if clamp:
+            np.clip(gx, 0.0, x_max, out=gx)
+            np.clip(gy, 0.0, y_max, out=gy)
         ix, iy = i[:k], i[k:]
         if params.interpolate:
             np.floor(gx, out=t)
