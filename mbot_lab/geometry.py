@@ -88,5 +88,9 @@ class Pose2D:
 
     def relative_to(self, origin: "Pose2D") -> "Pose2D":
         """This pose seen from `origin`, in origin's frame (origin⁻¹ ⊕ self, θ unwrapped: see
-        `relative_poses`): the inverse of `compose`, ``origin.compose(p.relative_to(origin)) ≈ p``."""
-        return Pose2D.from_array(relative_poses(self.as_array(), origin.as_array())[0], self.utime)
+        `relative_poses`): the inverse of `compose`, ``origin.compose(p.relative_to(origin)) ≈ p``.
+        `relative_poses` of one pose in floats (the same operations, so the same numbers: the
+        simulator's loop calls it for every odometry pose)."""
+        c, s = math.cos(origin.theta), math.sin(origin.theta)
+        dx, dy = self.x - origin.x, self.y - origin.y
+        return Pose2D(c * dx + s * dy, -s * dx + c * dy, float(self.theta - origin.theta), self.utime)

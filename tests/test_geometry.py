@@ -61,3 +61,14 @@ def test_wrap_angle_of_a_scalar_is_the_array_version_number_for_number():
     assert np.array_equal(from_scalars, from_array)
     assert np.array_equal(np.signbit(from_scalars), np.signbit(from_array))
     assert wrap_angle(3) == wrap_angle(np.array(3.0)) and isinstance(wrap_angle(3), float)
+
+
+@given(st.floats(-50, 50), st.floats(-50, 50), angles, st.floats(-50, 50), st.floats(-50, 50), angles)
+def test_relative_to_is_relative_poses_bit_for_bit(x, y, theta, x0, y0, theta0):
+    # the simulator's closed loop turns a last bit into a different run: the scalar path and the
+    # array path must give the same numbers
+    from mbot_lab.geometry import relative_poses
+
+    seen = Pose2D(x, y, theta).relative_to(Pose2D(x0, y0, theta0))
+    rows = relative_poses(np.array([x, y, theta]), np.array([x0, y0, theta0]))[0]
+    assert (seen.x, seen.y, seen.theta) == tuple(rows.tolist())
