@@ -159,15 +159,7 @@ def plain_moving_scan(scan: LidarScan, prev_pose, prev_utime: int, pose, *, angl
                       period_us: float | None = None) -> MovingScan:
     """`moving_scan` written out as the module's docstring states it (`beam_times`,
     `interpolate_pose`); `moving_scan` returns the same arrays bit for bit
-    (tests/slam/test_mapping.py).
-
-    Args:
-        scan: the revolution; its utime is the time of `pose`.
-        prev_pose, prev_utime: (3,) pose at the previous scan and its utime [µs].
-        pose: (3,) pose at ``scan.utime``.
-        angle_sign: +1 when a beam at sensor angle θ points at heading + θ, −1 for heading − θ.
-        min_range, max_range: [m]; ranges ≤ min_range are dropped, ≥ max_range become misses.
-        period_us: the revolution period; default the gap ``scan.utime − prev_utime``.
+    (tests/slam/test_mapping.py). The arguments are `moving_scan`'s.
     """
     ranges = np.asarray(scan.ranges, dtype=float)
     if period_us is None or period_us <= 0:
