@@ -72,15 +72,14 @@ def find_frontiers(grid, min_size: int = 1, mask: np.ndarray | None = None) -> l
     rows, cols = np.nonzero(labels)
     ids = labels[rows, cols]
     order = np.argsort(ids, kind="stable")
-    rows, cols, ids = rows[order], cols[order], ids[order]
-    starts = np.searchsorted(ids, np.arange(1, count + 1))
-    ends = np.append(starts[1:], len(ids))
-    out = []
-    for a, b in zip(starts, ends):
-        if b - a < min_size:
-            continue
-        cells = np.column_stack([rows[a:b], cols[a:b]])
-        x, y = grid.cell_to_world(cells[:, 1].mean(), cells[:, 0].mean())
-        out.append(Frontier(cells, (round(float(x), 9), round(float(y), 9))))
+    cells = np.column_stack([rows[order], cols[order]])   # (row, col), component after component
+    sizes = np.bincount(ids, minlength=count + 1)[1:]
+    ends = np.cumsum(sizes)
+    # every centroid at once: the sums of integer cell indices are exact in float64 in any order,
+    # so these are the components' means (np.mean) to the last bit
+    x, y = grid.cell_to_world(np.bincount(ids, weights=cols, minlength=count + 1)[1:] / sizes,
+                              np.bincount(ids, weights=rows, minlength=count + 1)[1:] / sizes)
+    out = [Frontier(cells[b - n:b], (round(float(x[k]), 9), round(float(y[k]), 9)))
+           for k, (n, b) in enumerate(zip(sizes.tolist(), ends.tolist())) if n >= min_size]
     out.sort(key=lambda f: -f.size)
     return out
