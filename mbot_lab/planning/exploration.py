@@ -143,7 +143,8 @@ class Explorer:
         self.unreachable_count = 0
         self.small_count = 0         # frontiers with too little unknown behind them
         self.plans = 0
-        self.frontier_cells = np.zeros((0, 2), dtype=np.int64)   # of the last decision
+        self._frontier_mask: np.ndarray | None = None   # the frontier cells of the last decision
+        self._frontier_cells: np.ndarray | None = None
         self._progress = (None, 0)       # (pose when the robot last moved, utime then)
         self._home_plans = 0
         self._planner = None
@@ -199,7 +200,7 @@ class Explorer:
         mask = np.zeros(grid.cells.shape, dtype=bool)
         for f in frontiers:
             mask[f.cells[:, 0], f.cells[:, 1]] = True
-        self.frontier_cells = np.argwhere(mask)
+        self._frontier_mask, self._frontier_cells = mask, None
         t = self.target
         if t is not None:
             arrived = math.hypot(pose.x - t.goal[0], pose.y - t.goal[1]) <= self.params.reach_tolerance
@@ -246,6 +247,15 @@ class Explorer:
         why = "" if t is None else f"{self.reason}; "
         self.reason = f"{why}driving to a frontier of {frontier.size} cells"
         return result.poses
+
+    @property
+    def frontier_cells(self) -> np.ndarray:
+        """(K, 2) rows, cols of the frontier cells at the last decision, row by row (for drawing:
+        listed when asked, not at every decision)."""
+        if self._frontier_cells is None:
+            self._frontier_cells = (np.zeros((0, 2), dtype=np.int64) if self._frontier_mask is None
+                                    else np.argwhere(self._frontier_mask))
+        return self._frontier_cells
 
     def _choose(self, grid, planner, pose, frontiers):
         """The best reachable frontier and a goal near it, or None."""
