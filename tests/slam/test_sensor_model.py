@@ -88,3 +88,11 @@ def test_the_blocked_one_gather_path_equals_the_plain_model(model, interpolate, 
         assert np.allclose(fast, plain, rtol=1e-6, atol=2e-4)
     else:
         assert np.array_equal(fast, plain)
+
+
+@pytest.mark.parametrize("interpolate", [False, True])
+def test_no_particles_have_no_weights(interpolate):
+    params = SensorParams(model="likelihood_field", interpolate=interpolate)
+    field = build_field(_box(), params)
+    scores = log_likelihood(np.zeros((0, 3)), np.array([[1.0, 0.0], [0.0, 1.0]]), field, params)
+    assert scores.shape == (0,)
