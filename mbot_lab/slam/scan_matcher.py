@@ -87,11 +87,13 @@ class Match:
 
 def prior_std(params: MatcherParams, step) -> tuple[float, float] | None:
     """(σ_xy [m], σ_θ [rad]) of the motion prior for the odometry step `step` (dx, dy, dθ) in the
-    robot frame, or None without a prior (module docstring)."""
+    robot frame, or None without a prior (module docstring). dθ may come unwrapped (as
+    `Pose2D.relative_to` leaves it): the turn is its wrapped value, so a heading that crossed ±π
+    between two scans widens the prior by the turn, not by 2π less it."""
     if not params.motion_prior:
         return None
     return (params.prior_xy + params.prior_xy_per_m * float(np.hypot(step[0], step[1])),
-            params.prior_theta + params.prior_theta_per_rad * abs(float(step[2])))
+            params.prior_theta + params.prior_theta_per_rad * abs(wrap_angle(float(step[2]))))
 
 
 def _log_prior(dx: np.ndarray, dy: np.ndarray, dtheta: np.ndarray, prior) -> np.ndarray | float:

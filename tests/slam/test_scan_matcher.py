@@ -1,6 +1,8 @@
 """The correlative scan matcher recovers a scan's pose on a map from a wrong guess, and its
 proposal hands the particle filter the matched motion."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -115,3 +117,16 @@ def test_the_prior_widens_with_the_odometry_step_and_can_be_switched_off():
     assert driven[0] == pytest.approx(params.prior_xy + 0.5 * params.prior_xy_per_m)
     assert turned[1] == pytest.approx(params.prior_theta + params.prior_theta_per_rad)
     assert prior_std(MatcherParams(motion_prior=False), (1, 0, 0)) is None
+
+
+def test_a_turn_across_pi_widens_the_prior_by_the_turn():
+    # Pose2D.relative_to leaves the heading difference unwrapped: +150° to −178° is −328° there,
+    # a turn of +32°; the prior must be the +32° turn's, not a 328° turn's (which is flat)
+    from mbot_lab.geometry import Pose2D
+
+    params = MatcherParams()
+    before, after = Pose2D(0.0, 0.0, math.radians(150.0)), Pose2D(0.1, 0.0, math.radians(-178.0))
+    step = after.relative_to(before)
+    assert step.theta == pytest.approx(math.radians(-328.0))
+    assert prior_std(params, (step.x, step.y, step.theta)) == pytest.approx(
+        prior_std(params, (step.x, step.y, math.radians(32.0))))

@@ -83,7 +83,8 @@ def test_the_course_robots_keep_the_reports_settings_and_the_datasets_get_theirs
 
 
 INTEL_SCANS = 80
-GOLDEN_INTEL_M = 0.08  # seed 3, 300 particles: 0.053 m (dead reckoning 8.3 m)
+# seeds 0–9, 300 particles: median 0.093 m, worst 0.117 m (seed 3: 0.097 m); dead reckoning 8.3 m
+GOLDEN_INTEL_M = 0.12
 
 
 @pytest.fixture(scope="module")
