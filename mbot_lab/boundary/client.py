@@ -165,12 +165,7 @@ class StudentProcess:
         pid, self._pid = self._pid, None
         status = None
         if pid is not None:
-            # not reaped yet: the pid (maybe a zombie) is still the student process's own
-            try:
-                os.killpg(pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-            status = self._reap(pid)
+            status = self._end(pid)
             _kill_cgroup(pid)
             for fd in (self._write, self._read):
                 try:
@@ -182,13 +177,19 @@ class StudentProcess:
             self._scratch = None
         return status
 
-    def _reap(self, pid: int) -> int | None:
-        """Wait (up to 5 s) for the killed process; its exit status (negative for a signal), and
-        the most memory it held in `self.peak_rss` (bytes, from the kernel's account of it)."""
+    def _end(self, pid: int) -> int | None:
+        """Have the parent of the student processes kill `pid` (its session) and wait up to 5 s;
+        its exit status (negative for a signal), and the most memory it held in `self.peak_rss`
+        (bytes, from the kernel's account of it). With that parent gone, its children are
+        orphans that nothing here reaps: kill the session directly, as best we can."""
         try:
-            status, self.peak_rss = zygote.shared().reap(pid, 5.0)
+            status, self.peak_rss = zygote.shared().end(pid, 5.0)
         except OSError:
             status, self.peak_rss = None, None
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
         return status
 
     def close(self) -> None:

@@ -16,10 +16,12 @@ Requests come one at a time on a SOCK_SEQPACKET socket, a JSON object per messag
 
     {"spawn": SPEC, "cwd": DIR, "env": {...}} + 3 descriptors (the child's two pipe ends, its
         output)                                   → {"pid": PID}
-    {"reap": PID, "timeout": S}                   → {"status": CODE or null, "maxrss": BYTES or null}
+    {"end": PID, "timeout": S}                    → {"status": CODE or null, "maxrss": BYTES or null}
 
-CODE is as `subprocess` gives it (negative for a signal); null when PID had not ended within S
-seconds. When the socket closes (the client's process is gone, whatever ended it) every student
+"end" kills PID's session unless PID has ended, then waits for it. Only this process reaps its
+children, so a PID not yet reaped here is still the student's: a kill from the client, which
+cannot know whether PID was reaped (and perhaps reused), could hit another process. CODE is as
+`subprocess` gives it (negative for a signal); null when PID had not ended within S seconds. When the socket closes (the client's process is gone, whatever ended it) every student
 process still here is killed with its session and this process exits.
 """
 
@@ -52,25 +54,36 @@ class Zygote:
         self._sock: socket.socket | None = None
         self._proc: subprocess.Popen | None = None
         self._owner = 0
+        self._children: set[int] = set()     # forked by the running parent, not yet ended
 
     def spawn(self, spec: dict, cwd: Path, env: dict[str, str], fds: tuple[int, int, int],
               timeout: float) -> int:
         """Fork a student process for `spec` (its pipe ends and output: `fds`); its pid."""
-        return int(self._ask({"spawn": spec, "cwd": str(cwd), "env": env}, list(fds), timeout)["pid"])
+        pid = int(self._ask({"spawn": spec, "cwd": str(cwd), "env": env}, list(fds), timeout)["pid"])
+        self._children.add(pid)
+        return pid
 
-    def reap(self, pid: int, timeout: float) -> tuple[int | None, int | None]:
-        """(exit code, peak resident bytes) of student process `pid`, once it has ended (waiting
-        up to `timeout` s); (None, None) if it has not."""
-        reply = self._ask({"reap": pid, "timeout": timeout}, [], timeout + 10.0)
+    def end(self, pid: int, timeout: float) -> tuple[int | None, int | None]:
+        """Kill student process `pid` and its session unless it has ended; (exit code, peak
+        resident bytes) once it has (waiting up to `timeout` s), (None, None) if it has not.
+
+        Raises OSError when the parent that forked `pid` is gone: its children are orphans then,
+        which only the caller can still try to kill."""
+        with self._lock:
+            alive = self._sock is not None and self._owner == os.getpid() and self._proc.poll() is None
+            if not alive or pid not in self._children:
+                raise OSError("the parent of that student process has stopped")
+            self._children.discard(pid)
+        reply = self._ask({"end": pid, "timeout": timeout}, [], timeout + 10.0, retry=False)
         return reply.get("status"), reply.get("maxrss")
 
     def close(self) -> None:
         with self._lock:
             self._stop()
 
-    def _ask(self, request: dict, fds: list[int], timeout: float) -> dict:
+    def _ask(self, request: dict, fds: list[int], timeout: float, retry: bool = True) -> dict:
         with self._lock:
-            for attempt in (0, 1):
+            for attempt in ((0, 1) if retry else (0,)):
                 self._ensure(timeout)
                 self._sock.settimeout(timeout)
                 try:
@@ -115,6 +128,7 @@ class Zygote:
 
     def _stop(self) -> None:
         sock, proc, self._sock, self._proc = self._sock, self._proc, None, None
+        self._children.clear()
         if sock is not None:
             sock.close()            # it kills its children and exits
         if proc is not None:
@@ -150,8 +164,8 @@ def serve(sock: socket.socket) -> int:
             pid = _spawn(request, fds, sock)
             children.running.add(pid)
             sock.send(json.dumps({"pid": pid}).encode())
-        elif "reap" in request:
-            status, maxrss = children.reap(int(request["reap"]), float(request.get("timeout", 0.0)))
+        elif "end" in request:
+            status, maxrss = children.end(int(request["end"]), float(request.get("timeout", 0.0)))
             sock.send(json.dumps({"status": status, "maxrss": maxrss}).encode())
         children.collect()
     children.kill_all()
@@ -180,9 +194,16 @@ class Children:
                 # ru_maxrss is in KiB on Linux
                 self.ended[pid] = (os.waitstatus_to_exitcode(wait_status), usage.ru_maxrss * 1024)
 
-    def reap(self, pid: int, timeout: float) -> tuple[int | None, int | None]:
-        """(exit code, peak resident bytes) of student process `pid`, waiting up to `timeout` s
-        for it to end; (None, None) if it has not (or is not one of these)."""
+    def end(self, pid: int, timeout: float) -> tuple[int | None, int | None]:
+        """Kill student process `pid` and its session unless it has ended (not yet reaped, so the
+        pid is still its own); (exit code, peak resident bytes) once it has, waiting up to
+        `timeout` s; (None, None) if it has not (or is not one of these)."""
+        self.collect()
+        if pid in self.running:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except OSError:
+                pass
         deadline = time.monotonic() + timeout
         while True:
             self.collect()

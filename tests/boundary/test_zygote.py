@@ -76,3 +76,20 @@ def test_how_a_student_process_ended_comes_back(tmp_path):
         process.load("slam.action_model")
     assert process.peak_rss is not None and process.peak_rss > 10 * 2 ** 20
     process.close()
+
+
+def test_the_parent_kills_only_a_student_process_it_has_not_reaped(tmp_path):
+    # the parent reaps its children, so it alone knows a pid is still the student's: a second
+    # kill of an ended (reaped, perhaps reused) pid is refused, not sent
+    _, process = _seen(tmp_path)
+    pid = process._pid
+    try:
+        status, peak = zygote.shared().end(pid, 5.0)
+        assert status == -signal.SIGKILL and peak is not None and peak > 0
+        with pytest.raises(OSError, match="has stopped"):
+            zygote.shared().end(pid, 5.0)
+    finally:
+        process._pid = None          # ended above: close() has only the scratch directory left
+        for fd in (process._write, process._read):
+            os.close(fd)
+        process.close()
