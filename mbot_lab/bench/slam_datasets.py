@@ -161,15 +161,13 @@ def run(args: argparse.Namespace) -> int:
             log = Path(tmp) / f"{len(report['datasets'])}.log"
             carmen = read_carmen(path)
             if args.scans is not None:
-                carmen.scans, carmen.truth = carmen.scans[:args.scans], carmen.truth[:args.scans]
-                end = carmen.scans[-1].utime + 1_000_000
-                carmen.odometry = [p for p in carmen.odometry if p.utime <= end]
+                carmen = carmen.first(args.scans)
             write_lcm(carmen, log, origin=f"carmen:{path.name}")
             runs = []
+            png = out / f"{name.replace('/', '_')}.png"
             for seed in seeds:
                 result, grid, estimate = _run_once(log, seed, args.particles, registry)
                 runs.append(result)
-                png = out / f"{name.replace('/', '_')}.png"
                 if seed == seeds[0]:
                     write_png(png, grid_to_rgb(grid, {(220, 0, 0): estimate[:, 1:3]}))
             report["datasets"][name] = {"log": str(path), "runs": runs, "map_png": str(png),

@@ -243,13 +243,12 @@ def _spawn(request: dict, fds: list[int], sock: socket.socket) -> int:
                     os.close(fd)
                 except OSError:
                     pass
-        del sock
+        sock.detach()           # its descriptor was closed above: never close that number again
         signal.signal(signal.SIGCHLD, signal.SIG_DFL)
         cwd = request["cwd"]
         os.chdir(cwd)
         os.environ.clear()
         os.environ.update(request["env"])
-        import tempfile
         tempfile.tempdir = None                 # TMPDIR is the scratch directory's now
         if sys.path and sys.path[0] == _STARTED_IN:
             sys.path[0] = cwd                   # as `python -m` started in the scratch directory

@@ -72,6 +72,15 @@ class CarmenLog:
     missing: int = 0
     neff: dict[int, float] = field(default_factory=dict)
 
+    def first(self, n: int) -> "CarmenLog":
+        """The log cut after its first `n` scans: their truth and NEFF lines, and the odometry up
+        to a second after the last of them (the motion into it)."""
+        scans = self.scans[:n]
+        end = scans[-1].utime + 1_000_000 if scans else -1
+        return replace(self, scans=scans, truth=self.truth[:n],
+                       odometry=[p for p in self.odometry if p.utime <= end],
+                       neff={i: v for i, v in self.neff.items() if i < n})
+
     @property
     def field_of_view(self) -> float:
         return math.pi * (1.0 - 1.0 / len(self.scans[0])) if self.scans else math.pi

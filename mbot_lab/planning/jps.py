@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import heapq
 import math
-from array import array
 from itertools import repeat
 
 import numpy as np

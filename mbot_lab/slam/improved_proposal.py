@@ -45,13 +45,14 @@ instead of collapsing onto the odometry's (possibly overshooting) prediction.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
 from mbot_lab.geometry import wrap_angle
-from mbot_lab.slam.scan_matcher import MatcherParams, olson_covariance, coarse_window, prior_std, subsample
+from mbot_lab.slam.scan_matcher import (MatcherParams, coarse_window, log_prior, olson_covariance, prior_std,
+                                        subsample)
 from mbot_lab.slam.sensor_model import ScoreField
 
 __all__ = ["ProposalParams", "Proposal", "improved_proposal", "predict", "cluster_labels",
@@ -214,7 +215,7 @@ def improved_proposal(parents: np.ndarray, step, local_endpoints: np.ndarray, ta
     points = subsample(np.asarray(local_endpoints, dtype=float).reshape(-1, 2), matcher.max_points)
     if table is None or points.shape[0] < matcher.min_points:
         return Proposal(predicted, np.full(n, np.nan), np.ones(n, bool))
-    sigma_xy, sigma_theta = prior_std(MatcherParams(**{**matcher.__dict__, "motion_prior": True}), step)
+    sigma_xy, sigma_theta = prior_std(replace(matcher, motion_prior=True), step)
 
     # headings from here on are continuous about the first particle's (no wrapping at ±π)
     predicted[:, 2] = predicted[0, 2] + wrap_angle(predicted[:, 2] - predicted[0, 2])
@@ -230,8 +231,7 @@ def improved_proposal(parents: np.ndarray, step, local_endpoints: np.ndarray, ta
     dx = window.dx[None, :] - (centres[:, 0, None] - window_centre[0])             # (C, T)
     dy = window.dy[None, :] - (centres[:, 1, None] - window_centre[1])
     dtheta = window.dtheta[None, :] - (centres[:, 2, None] - window_centre[2])    # (C, A)
-    posterior = window.scores[None] - 0.5 * (((dx ** 2 + dy ** 2) / sigma_xy ** 2)[:, None, :]
-                                             + ((dtheta / sigma_theta) ** 2)[:, :, None])  # (C, A, T)
+    posterior = window.scores[None] + log_prior(dx, dy, dtheta, (sigma_xy, sigma_theta))   # (C, A, T)
     best = posterior.reshape(count, -1).argmax(axis=1)
     optima = np.array([window.pose(int(b)) for b in best]) + _sub_cell(posterior, best, window)
     fit = window.scores.reshape(-1)[best] / points.shape[0] >= params.min_score
@@ -248,9 +248,9 @@ def improved_proposal(parents: np.ndarray, step, local_endpoints: np.ndarray, ta
     ok = fit[labels]
     mine = samples[labels[ok]]                                                      # (N', K, 3)
     delta = mine - predicted[ok, None, :]
-    log_prior = (-0.5 * ((delta[..., 0] ** 2 + delta[..., 1] ** 2) / sigma_xy ** 2 + (delta[..., 2] / sigma_theta) ** 2)
-                 - np.log((2 * np.pi) ** 1.5 * sigma_xy ** 2 * sigma_theta))
-    mean, covariance, log_eta = fit_gaussians(mine, log_z[labels[ok]] + log_prior, params)
+    log_motion = (-0.5 * ((delta[..., 0] ** 2 + delta[..., 1] ** 2) / sigma_xy ** 2 + (delta[..., 2] / sigma_theta) ** 2)
+                  - np.log((2 * np.pi) ** 1.5 * sigma_xy ** 2 * sigma_theta))
+    mean, covariance, log_eta = fit_gaussians(mine, log_z[labels[ok]] + log_motion, params)
 
     # 4. draw from each Gaussian
     noise = rng.standard_normal((n, 3))

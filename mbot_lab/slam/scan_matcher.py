@@ -45,8 +45,8 @@ from mbot_lab.slam.match_table import bilinear, likelihood_table
 from mbot_lab.slam.sensor_model import ScoreField
 from mbot_lab.occupancy_grid import OccupancyGrid
 
-__all__ = ["MatcherParams", "Match", "ScanMatcher", "ScanMatchingProposal", "match_scan", "matcher_table",
-           "prior_std"]
+__all__ = ["CoarseWindow", "MatcherParams", "Match", "ScanMatcher", "ScanMatchingProposal", "coarse_window",
+           "log_prior", "match_scan", "matcher_table", "olson_covariance", "prior_std", "subsample"]
 
 
 @dataclass(frozen=True)
@@ -96,13 +96,13 @@ def prior_std(params: MatcherParams, step) -> tuple[float, float] | None:
             params.prior_theta + params.prior_theta_per_rad * abs(wrap_angle(float(step[2]))))
 
 
-def _log_prior(dx: np.ndarray, dy: np.ndarray, dtheta: np.ndarray, prior) -> np.ndarray | float:
-    """(A, T) log of the motion prior for headings offset by `dtheta` (A,) and translations (T,)
-    from the guess; 0 without a prior."""
+def log_prior(dx: np.ndarray, dy: np.ndarray, dtheta: np.ndarray, prior) -> np.ndarray | float:
+    """(…, A, T) log of the motion prior for headings offset by `dtheta` (…, A) and translations
+    (…, T) from the guess (leading axes: several guesses at once); 0 without a prior."""
     if prior is None:
         return 0.0
     sxy, sth = prior
-    return -0.5 * (((dx ** 2 + dy ** 2) / sxy ** 2)[None, :] + ((dtheta / sth) ** 2)[:, None])
+    return -0.5 * (((dx ** 2 + dy ** 2) / sxy ** 2)[..., None, :] + ((dtheta / sth) ** 2)[..., :, None])
 
 
 def matcher_table(grid: OccupancyGrid, params: MatcherParams = MatcherParams()) -> ScoreField:
@@ -179,7 +179,7 @@ def match_scan(field: ScoreField, local_endpoints: np.ndarray, guess,
     if field is None or points.shape[0] < params.min_points:
         return Match(guess.copy(), float("nan"), np.diag([1.0, 1.0, 1.0]), False)
     window = coarse_window(field, points, guess, params)
-    scores = window.scores + _log_prior(window.dx, window.dy, window.dtheta, prior)
+    scores = window.scores + log_prior(window.dx, window.dy, window.dtheta, prior)
     coarse = window.pose(int(np.argmax(scores)))
     res = field.meters_per_cell
 
@@ -194,7 +194,7 @@ def match_scan(field: ScoreField, local_endpoints: np.ndarray, guess,
     fy = cells[:, None, :, 1] + (dy / res)[None, :, None]
     fine = bilinear(field, fx.astype(np.float32),
                     fy.astype(np.float32)).sum(axis=2, dtype=np.float64)                    # (A', T')
-    posterior = fine + _log_prior(coarse[0] + dx - guess[0], coarse[1] + dy - guess[1],
+    posterior = fine + log_prior(coarse[0] + dx - guess[0], coarse[1] + dy - guess[1],
                                   fine_headings - guess[2], prior)
     a, t = np.unravel_index(int(np.argmax(posterior)), posterior.shape)
     best = np.array([coarse[0] + dx[t], coarse[1] + dy[t], wrap_angle(fine_headings[a])])

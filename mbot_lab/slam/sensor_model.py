@@ -277,8 +277,6 @@ def _may_leave(transform: np.ndarray, columns: np.ndarray, field: ScoreField, x_
     (no clamping needed): the particles' cell coordinates (the rows' last column) stay a scan's
     reach (its farthest endpoint, in cells, plus one for float32 rounding) inside those bounds."""
     n = transform.shape[0] // 2
-    if n == 0:
-        return False
     reach = float(np.sqrt(np.max(columns[0] ** 2 + columns[1] ** 2))) / field.meters_per_cell + 1.0
     x, y = transform[:n, 2], transform[n:, 2]
     return not (x.min() >= reach and x.max() <= x_max - reach
@@ -318,7 +316,7 @@ def log_likelihood(particles: np.ndarray, local_endpoints: np.ndarray, field: Sc
     endpoints = np.asarray(local_endpoints, dtype=float)[:: max(1, params.beam_stride)]
     particles = np.asarray(particles, dtype=float)
     n, m = particles.shape[0], endpoints.shape[0]
-    if m == 0:
+    if n == 0 or m == 0:
         return np.zeros(n)
     if params.interpolate and field.corners is None:
         return plain_log_likelihood(particles, local_endpoints, field, params)

@@ -7,7 +7,6 @@ The whole datasets run in `mbot-lab bench slam-datasets` (minutes); here the fir
 
 import json
 
-import numpy as np
 import pytest
 
 from mbot_lab.cli import main
@@ -21,10 +20,7 @@ SCANS = 80
 
 @pytest.fixture(scope="module")
 def freiburg_start(tmp_path_factory):
-    log = read_carmen(DATASETS["freiburg-101"])
-    end = log.scans[SCANS - 1].utime
-    log.scans, log.truth = log.scans[:SCANS], log.truth[:SCANS]
-    log.odometry = [p for p in log.odometry if p.utime <= end + 1_000_000]
+    log = read_carmen(DATASETS["freiburg-101"]).first(SCANS)
     path = tmp_path_factory.mktemp("carmen") / "fr101-start.log"
     write_lcm(log, path, origin="carmen:freiburg-101 (first 80 scans)")
     return path
@@ -89,10 +85,7 @@ GOLDEN_INTEL_M = 0.12
 
 @pytest.fixture(scope="module")
 def intel_start(tmp_path_factory):
-    log = read_carmen(DATASETS["intel"])
-    end = log.scans[INTEL_SCANS - 1].utime
-    log.scans, log.truth = log.scans[:INTEL_SCANS], log.truth[:INTEL_SCANS]
-    log.odometry = [p for p in log.odometry if p.utime <= end + 1_000_000]
+    log = read_carmen(DATASETS["intel"]).first(INTEL_SCANS)
     path = tmp_path_factory.mktemp("carmen") / "intel-start.log"
     write_lcm(log, path, origin=f"carmen:intel (first {INTEL_SCANS} scans)")
     return path
