@@ -166,8 +166,11 @@ class SlamConfig:
             raise ValueError(f"unknown map growth {self.grow_map!r}; choices: {', '.join(GROWTH)}")
         if self.proposal not in PROPOSALS:
             raise ValueError(f"unknown proposal {self.proposal!r}; proposals: {', '.join(PROPOSALS)}")
-        # mapping builds no filter: the filter's own check, here too
-        reference_particle_filter.check_resample_threshold(self.resample_threshold)
+        # checked here too, in the node's own words: mapping builds no filter, and a student
+        # edition withholds the reference filter whose FilterParams checks it
+        if self.resample_threshold is not None and not 0.0 < self.resample_threshold <= 1.0:
+            raise ValueError(f"the resampling threshold is a share of the particles in (0, 1] "
+                             f"(got {self.resample_threshold})")
 
 
 def tuned_config(robot: RobotConfig, components: ComponentSet = REFERENCES, *,

@@ -75,13 +75,9 @@ class FilterParams:
     resample_threshold: float | None = None
 
     def __post_init__(self) -> None:
-        check_resample_threshold(self.resample_threshold)
-
-
-def check_resample_threshold(threshold: float | None) -> None:
-    """ValueError unless `threshold` is None or a share of the particles in (0, 1]."""
-    if threshold is not None and not 0.0 < threshold <= 1.0:
-        raise ValueError(f"the resampling threshold is a share of the particles in (0, 1] (got {threshold})")
+        if self.resample_threshold is not None and not 0.0 < self.resample_threshold <= 1.0:
+            raise ValueError(f"the resampling threshold is a share of the particles in (0, 1] "
+                             f"(got {self.resample_threshold})")
 
 
 def normalize_log_weights(log_weights: np.ndarray) -> tuple[np.ndarray, bool]:
