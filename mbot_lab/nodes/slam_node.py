@@ -47,6 +47,7 @@ robots keep the report's settings):
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
@@ -92,7 +93,14 @@ TUNING: dict[str, dict] = {
                     "field_cell_factor": 2, "grow_map": "scans",
                     "action": {"k1": 0.05, "k2": 0.05, "min_rotation_std": 0.005,
                                "min_translation_std": 0.01},
-                    "matcher": {"linear_window": 0.5, "angular_window": 0.5, "angular_step": 0.01},
+                    # the prior is the odometry's own error between key frames (Intel: 0.05 rad
+                    # and 0.04 m + 0.02 m per metre, mean absolute, whatever the turn; Freiburg
+                    # 101: 0.03 rad, 0.03 m + 0.01 m/m); a turn the odometry missed (Seattle: 80°
+                    # in one key frame) is found by the wider search
+                    "matcher": {"linear_window": 0.5, "angular_window": 0.5, "angular_step": 0.01,
+                                "prior_xy": 0.05, "prior_xy_per_m": 0.05, "prior_theta": 0.08,
+                                "prior_theta_per_rad": 0.05, "wide_linear_window": 1.0,
+                                "wide_angular_window": math.pi},
                     "sensor": {"model": "likelihood_field", "sigma": 0.1}},
 }
 
@@ -429,9 +437,10 @@ class SlamNode:
 
     def _fields_near(self, guess: Pose2D):
         """(the sensor model's field, the matcher's table) of the map within reach of the scan at
-        `guess`: the lidar's clear range, the matcher's window and a margin."""
+        `guess`: the lidar's clear range, the matcher's (wider) window and a margin."""
         matcher = self._proposal.params
-        radius = self.robot.lidar.clear_range + matcher.linear_window + GROW_MARGIN_M
+        reach = max(matcher.linear_window, matcher.wide_linear_window or 0.0)
+        radius = self.robot.lidar.clear_range + reach + GROW_MARGIN_M
         local = self.grid.window(guess.x, guess.y, radius).coarsened(self.config.field_cell_factor)
         field = self.sensor_model.build_field(local, self.filter.sensor_params)
         if self.sensor_model is reference_sensor_model and field.model == "likelihood_field":

@@ -15,8 +15,13 @@ The search is exhaustive, as in Olson's brute-force matcher and in Karto / slam_
 
 1. coarse: every heading θ₀ + k·Δθ within ±angular_window, and for each every translation on the
    map's cell lattice within ±linear_window. The endpoints are rotated once per heading and
-   rounded to cells, so a translation is an integer shift of cell indices: one (A, T, M) gather.
+   rounded to cells, so a translation is an integer shift of cell indices: (A, T, M) gathers,
+   a block of headings at a time.
 2. fine: around the best coarse pose, sub-cell translations and finer headings, read bilinearly.
+
+Where the coarse optimum lies on the window's edge or fits badly, the true one may lie beyond
+the window (a turn the odometry missed): with ``wide_linear_window`` / ``wide_angular_window`` the
+coarse search runs again over that wider window, in coarser heading steps, before the fine one.
 
 With a motion prior (Olson's eq. 3: the odometry's own uncertainty), the score of a pose is the
 sum of its endpoints' table values and the log of a Gaussian around the guess,
@@ -36,7 +41,7 @@ action model and sensor model around it, so any student filter still plugs in.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -49,6 +54,11 @@ __all__ = ["CoarseWindow", "MatcherParams", "Match", "ScanMatcher", "ScanMatchin
            "log_prior", "match_scan", "matcher_table", "olson_covariance", "prior_std", "subsample"]
 
 
+#: Endpoint reads per gather of the coarse search: its index array stays a few MB however wide
+#: the window.
+COARSE_BLOCK = 1 << 20
+
+
 @dataclass(frozen=True)
 class MatcherParams:
     """linear_window [m] / angular_window [rad]: half-widths of the search around the guess;
@@ -57,7 +67,10 @@ class MatcherParams:
     used (evenly subsampled); min_points: fewer endpoints and the guess is returned unmatched.
     motion_prior: weigh the poses by the Gaussian around the guess (module docstring) of
     σ_xy = prior_xy + prior_xy_per_m · ‖δ‖ [m] and σ_θ = prior_theta + prior_theta_per_rad · |δθ|
-    [rad], δ the odometry step (`prior_std`)."""
+    [rad], δ the odometry step (`prior_std`). wide_linear_window [m], wide_angular_window [rad]
+    (None: none): where the coarse optimum lies on the window's edge, or fits badly (a mean
+    endpoint table value below wide_below_score), the true one may lie beyond the window, so
+    the coarse search is run again over this wider one, in steps of wide_angular_step [rad]."""
 
     linear_window: float = 0.4
     angular_window: float = 0.35
@@ -72,6 +85,10 @@ class MatcherParams:
     prior_xy_per_m: float = 0.12
     prior_theta: float = 0.15
     prior_theta_per_rad: float = 0.3
+    wide_linear_window: float | None = None
+    wide_angular_window: float | None = None
+    wide_angular_step: float = 0.0175  # 1°
+    wide_below_score: float = -1.0
 
 
 @dataclass(frozen=True)
@@ -159,8 +176,21 @@ def coarse_window(field: ScoreField, points: np.ndarray, guess: np.ndarray,
     sx, sy = np.meshgrid(shifts, shifts, indexing="ij")
     sx, sy = sx.reshape(-1), sy.reshape(-1)                                 # (T,)
     flat = gy * width + gx                                                  # (A, M)
-    scores = table[flat[:, None, :] + (sy * width + sx)[None, :, None]].sum(axis=2)  # (A, T)
+    offsets = (sy * width + sx)[None, :, None]
+    scores = np.empty((dtheta.size, sx.size))
+    block = max(1, COARSE_BLOCK // (sx.size * points.shape[0]))            # headings per gather
+    for start in range(0, dtheta.size, block):
+        rows = flat[start:start + block, None, :]
+        scores[start:start + block] = table[rows + offsets].sum(axis=2)     # (A, T)
     return CoarseWindow(guess, dtheta, sx * res, sy * res, scores)
+
+
+def _on_edge(window: CoarseWindow, flat_index: int) -> bool:
+    """Whether window cell `flat_index` lies on the window's outermost heading or translation."""
+    a, t = np.unravel_index(flat_index, window.scores.shape)
+    reach = window.dx.max()
+    return (a in (0, window.scores.shape[0] - 1)
+            or max(abs(window.dx[t]), abs(window.dy[t])) >= reach - 1e-9)
 
 
 def subsample(points: np.ndarray, k: int) -> np.ndarray:
@@ -180,7 +210,16 @@ def match_scan(field: ScoreField, local_endpoints: np.ndarray, guess,
         return Match(guess.copy(), float("nan"), np.diag([1.0, 1.0, 1.0]), False)
     window = coarse_window(field, points, guess, params)
     scores = window.scores + log_prior(window.dx, window.dy, window.dtheta, prior)
-    coarse = window.pose(int(np.argmax(scores)))
+    best = int(np.argmax(scores))
+    poor = window.scores.reshape(-1)[best] < params.wide_below_score * points.shape[0]
+    if (_on_edge(window, best) or poor) and (params.wide_linear_window or params.wide_angular_window):
+        wide = replace(params, linear_window=params.wide_linear_window or params.linear_window,
+                       angular_window=params.wide_angular_window or params.angular_window,
+                       angular_step=params.wide_angular_step)
+        window = coarse_window(field, points, guess, wide)
+        scores = window.scores + log_prior(window.dx, window.dy, window.dtheta, prior)
+        best = int(np.argmax(scores))
+    coarse = window.pose(best)
     res = field.meters_per_cell
 
     # 2. fine: sub-cell shifts and headings around the coarse best, read bilinearly

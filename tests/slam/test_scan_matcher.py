@@ -130,3 +130,18 @@ def test_a_turn_across_pi_widens_the_prior_by_the_turn():
     assert step.theta == pytest.approx(math.radians(-328.0))
     assert prior_std(params, (step.x, step.y, step.theta)) == pytest.approx(
         prior_std(params, (step.x, step.y, math.radians(32.0))))
+
+
+@pytest.mark.parametrize("dth", [0.8, -1.4])
+def test_a_turn_beyond_the_window_is_found_by_the_wider_search(room, dth):
+    """The guess is off by more than the angular window: the plain search ends on its edge or
+    on a poor fit inside it, the wider one (run because of either) finds the pose."""
+    _, matcher, local = room
+    guess = TRUE_POSE + (0.1, -0.1, dth)
+    narrow = matcher.match(local, guess)
+    assert abs(narrow.pose[2] - TRUE_POSE[2]) > 0.3
+    wide = ScanMatcher(MatcherParams(wide_linear_window=0.6, wide_angular_window=math.pi))
+    wide.field = matcher.field
+    match = wide.match(local, guess)
+    assert np.hypot(*(match.pose[:2] - TRUE_POSE[:2])) < 0.02
+    assert abs(match.pose[2] - TRUE_POSE[2]) < 0.005

@@ -6,6 +6,7 @@ The whole datasets run in `mbot-lab bench slam-datasets` (minutes); here the fir
 """
 
 import json
+import math
 
 import pytest
 
@@ -14,6 +15,7 @@ from mbot_lab.config import preset
 from mbot_lab.logs.carmen import read_carmen, write_lcm
 from mbot_lab.paths import DATASETS
 from mbot_lab.nodes.slam_node import SlamConfig, tuned_config
+from mbot_lab.slam.scan_matcher import MatcherParams
 
 SCANS = 80
 
@@ -71,6 +73,11 @@ def test_the_course_robots_keep_the_reports_settings_and_the_datasets_get_theirs
     assert improved.sensor.interpolate and improved.sensor.sigma == 0.1
     assert tuned_config(preset("radish-sick"), proposal="improved", resample_threshold=0.3).resample_threshold == 0.3
     assert radish.action.k1 < 0.15
+    # the building preset's matcher: the odometry's own error as its prior, a wider search when
+    # the optimum lies on the window's edge; the default matcher searches no wider
+    assert radish.matcher.prior_theta < MatcherParams().prior_theta
+    assert radish.matcher.wide_angular_window == pytest.approx(math.pi)
+    assert MatcherParams().wide_angular_window is None and MatcherParams().wide_linear_window is None
     assert tuned_config(preset("radish-sick"), sensor_model="endpoint").sensor.model == "endpoint"
     with pytest.raises(ValueError, match="unknown proposal"):
         SlamConfig(proposal="magic")
