@@ -31,8 +31,9 @@ the window).
 Two choices keep this fast enough for 1000 particles:
 
 * the matcher's coarse window (`coarse_window`: S on every heading × cell translation) is
-  computed once per scan, around the cloud's predicted mean; each particle's optimum is its own
-  argmax of S + log prior over that window;
+  computed once per scan, around the cloud's predicted mean (and once more over the matcher's
+  wider window where an optimum lies on its edge or fits badly, `needs_wider`); each particle's
+  optimum is its own argmax of S + log prior over that window;
 * particles whose predicted poses share a cell of (cluster_xy, cluster_xy, cluster_theta) share
   the optimum and the K sampled likelihoods (the prior, μ, Σ and η stay per particle).
 
@@ -51,8 +52,8 @@ from typing import Callable
 import numpy as np
 
 from mbot_lab.geometry import wrap_angle
-from mbot_lab.slam.scan_matcher import (MatcherParams, coarse_window, log_prior, olson_covariance, prior_std,
-                                        subsample)
+from mbot_lab.slam.scan_matcher import (MatcherParams, coarse_window, log_prior, needs_wider, olson_covariance,
+                                        prior_std, subsample, widened)
 from mbot_lab.slam.sensor_model import ScoreField
 
 __all__ = ["ProposalParams", "Proposal", "improved_proposal", "predict", "cluster_labels",
@@ -178,6 +179,16 @@ def _sub_cell(posterior: np.ndarray, best: np.ndarray, window) -> np.ndarray:
     return offsets
 
 
+def _optima(window, centres: np.ndarray, window_centre: np.ndarray, prior) -> tuple[np.ndarray, np.ndarray]:
+    """((C, A, T) window scores plus each of the C clusters' motion prior about its predicted
+    centre (C, 3), (C,) the flat index of each cluster's optimum)."""
+    dx = window.dx[None, :] - (centres[:, 0, None] - window_centre[0])             # (C, T)
+    dy = window.dy[None, :] - (centres[:, 1, None] - window_centre[1])
+    dtheta = window.dtheta[None, :] - (centres[:, 2, None] - window_centre[2])    # (C, A)
+    posterior = window.scores[None] + log_prior(dx, dy, dtheta, prior)             # (C, A, T)
+    return posterior, posterior.reshape(centres.shape[0], -1).argmax(axis=1)
+
+
 def fit_gaussians(samples: np.ndarray, log_tau: np.ndarray,
                   params: ProposalParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(μ (N, 3), Σ (N, 3, 3), log η (N,)) of the weights τ_nk = exp(log_tau) (N, K) over the
@@ -228,11 +239,11 @@ def improved_proposal(parents: np.ndarray, step, local_endpoints: np.ndarray, ta
     centres /= members                                                             # (C, 3)
     window_centre = np.average(centres, axis=0, weights=members[:, 0])
     window = coarse_window(table, points, window_centre, matcher)
-    dx = window.dx[None, :] - (centres[:, 0, None] - window_centre[0])             # (C, T)
-    dy = window.dy[None, :] - (centres[:, 1, None] - window_centre[1])
-    dtheta = window.dtheta[None, :] - (centres[:, 2, None] - window_centre[2])    # (C, A)
-    posterior = window.scores[None] + log_prior(dx, dy, dtheta, (sigma_xy, sigma_theta))   # (C, A, T)
-    best = posterior.reshape(count, -1).argmax(axis=1)
+    posterior, best = _optima(window, centres, window_centre, (sigma_xy, sigma_theta))
+    wide = widened(matcher)
+    if wide is not None and any(needs_wider(window, int(b), points.shape[0], matcher) for b in best):
+        window = coarse_window(table, points, window_centre, wide)
+        posterior, best = _optima(window, centres, window_centre, (sigma_xy, sigma_theta))
     optima = np.array([window.pose(int(b)) for b in best]) + _sub_cell(posterior, best, window)
     fit = window.scores.reshape(-1)[best] / points.shape[0] >= params.min_score
     headings = window_centre[2] + window.dtheta

@@ -51,7 +51,8 @@ from mbot_lab.slam.sensor_model import ScoreField
 from mbot_lab.occupancy_grid import OccupancyGrid
 
 __all__ = ["CoarseWindow", "MatcherParams", "Match", "ScanMatcher", "ScanMatchingProposal", "coarse_window",
-           "log_prior", "match_scan", "matcher_table", "olson_covariance", "prior_std", "subsample"]
+           "log_prior", "match_scan", "matcher_table", "needs_wider", "olson_covariance", "prior_std", "subsample",
+           "widened"]
 
 
 #: Endpoint reads per gather of the coarse search: its index array stays a few MB however wide
@@ -185,12 +186,24 @@ def coarse_window(field: ScoreField, points: np.ndarray, guess: np.ndarray,
     return CoarseWindow(guess, dtheta, sx * res, sy * res, scores)
 
 
-def _on_edge(window: CoarseWindow, flat_index: int) -> bool:
-    """Whether window cell `flat_index` lies on the window's outermost heading or translation."""
+def widened(params: MatcherParams) -> MatcherParams | None:
+    """The parameters of the wider search (`MatcherParams`), None where there is none."""
+    if not (params.wide_linear_window or params.wide_angular_window):
+        return None
+    return replace(params, linear_window=params.wide_linear_window or params.linear_window,
+                   angular_window=params.wide_angular_window or params.angular_window,
+                   angular_step=params.wide_angular_step)
+
+
+def needs_wider(window: CoarseWindow, flat_index: int, points: int, params: MatcherParams) -> bool:
+    """Whether the optimum at window cell `flat_index` may lie beyond the window: it lies on the
+    outermost heading or translation, or its `points` endpoints fit badly (their mean table value
+    below wide_below_score)."""
     a, t = np.unravel_index(flat_index, window.scores.shape)
     reach = window.dx.max()
     return (a in (0, window.scores.shape[0] - 1)
-            or max(abs(window.dx[t]), abs(window.dy[t])) >= reach - 1e-9)
+            or max(abs(window.dx[t]), abs(window.dy[t])) >= reach - 1e-9
+            or window.scores[a, t] < params.wide_below_score * points)
 
 
 def subsample(points: np.ndarray, k: int) -> np.ndarray:
@@ -211,11 +224,8 @@ def match_scan(field: ScoreField, local_endpoints: np.ndarray, guess,
     window = coarse_window(field, points, guess, params)
     scores = window.scores + log_prior(window.dx, window.dy, window.dtheta, prior)
     best = int(np.argmax(scores))
-    poor = window.scores.reshape(-1)[best] < params.wide_below_score * points.shape[0]
-    if (_on_edge(window, best) or poor) and (params.wide_linear_window or params.wide_angular_window):
-        wide = replace(params, linear_window=params.wide_linear_window or params.linear_window,
-                       angular_window=params.wide_angular_window or params.angular_window,
-                       angular_step=params.wide_angular_step)
+    wide = widened(params)
+    if wide is not None and needs_wider(window, best, points.shape[0], params):
         window = coarse_window(field, points, guess, wide)
         scores = window.scores + log_prior(window.dx, window.dy, window.dtheta, prior)
         best = int(np.argmax(scores))

@@ -63,14 +63,14 @@ def _room_walls():
                            for a, b in zip(corners, corners[1:])])
 
 
-def _draw(grid, local, parents, step, seed=0, params=ProposalParams()):
+def _draw(grid, local, parents, step, seed=0, params=ProposalParams(), matcher=MatcherParams()):
     field = sensor_model.build_field(grid, SENSOR)
 
     def log_likelihood(poses):
         return sensor_model.log_likelihood(poses, local, field, SENSOR)
 
     return improved_proposal(parents, step, local, field, log_likelihood, np.random.default_rng(seed),
-                             MatcherParams(), params)
+                             matcher, params)
 
 
 def test_particles_are_drawn_around_the_match_not_the_odometry():
@@ -86,6 +86,23 @@ def test_particles_are_drawn_around_the_match_not_the_odometry():
     assert np.hypot(*(drawn.particles[:, :2].mean(axis=0) - truth[:2])) < 0.02
     assert abs(drawn.particles[:, 2].mean() - truth[2]) < 0.01
     assert drawn.particles[:, :2].std(axis=0).max() < 0.05
+
+
+def test_a_turn_the_odometry_missed_is_found_by_the_wider_search():
+    """The robot turned 0.8 rad that the odometry did not see: the window around the prediction
+    ends short of the truth, and the matcher's wider search (run because the optimum lay on the
+    window's edge or fitted badly) brings the particles onto it."""
+    truth = np.array([0.7, -0.4, 0.3])
+    walls = _room_walls()
+    grid = _grid_with(walls)
+    local = _seen_from(grid, walls, truth, every=5)
+    parents = np.tile(truth + (0.1, -0.1, -0.8), (200, 1))
+    narrow = _draw(grid, local, parents, (0.0, 0.0, 0.0))
+    assert abs(narrow.particles[:, 2].mean() - truth[2]) > 0.3
+    wide = _draw(grid, local, parents, (0.0, 0.0, 0.0),
+                 matcher=MatcherParams(wide_linear_window=0.6, wide_angular_window=np.pi))
+    assert np.hypot(*(wide.particles[:, :2].mean(axis=0) - truth[:2])) < 0.02
+    assert abs(wide.particles[:, 2].mean() - truth[2]) < 0.01
 
 
 def test_in_a_corridor_the_proposal_widens_along_it():
