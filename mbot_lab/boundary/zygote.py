@@ -21,8 +21,10 @@ Requests come one at a time on a SOCK_SEQPACKET socket, a JSON object per messag
 "end" kills PID's session unless PID has ended, then waits for it. Only this process reaps its
 children, so a PID not yet reaped here is still the student's: a kill from the client, which
 cannot know whether PID was reaped (and perhaps reused), could hit another process. CODE is as
-`subprocess` gives it (negative for a signal); null when PID had not ended within S seconds. When the socket closes (the client's process is gone, whatever ended it) every student
-process still here is killed with its session and this process exits.
+`subprocess` gives it (negative for a signal); null when PID had not ended within S seconds.
+
+When the socket closes (the client's process is gone, whatever ended it) every student process
+still here is killed with its session and this process exits.
 """
 
 from __future__ import annotations

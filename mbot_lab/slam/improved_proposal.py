@@ -32,7 +32,7 @@ Two choices keep this fast enough for 1000 particles:
 
 * the matcher's coarse window (`coarse_window`: S on every heading × cell translation) is
   computed once per scan, around the cloud's predicted mean (and once more over the matcher's
-  wider window where an optimum lies on its edge or fits badly, `needs_wider`); each particle's
+  wider window where an optimum lies on its edge or fits badly, `searched_window`); each particle's
   optimum is its own argmax of S + log prior over that window;
 * particles whose predicted poses share a cell of (cluster_xy, cluster_xy, cluster_theta) share
   the optimum and the K sampled likelihoods (the prior, μ, Σ and η stay per particle).
@@ -52,8 +52,8 @@ from typing import Callable
 import numpy as np
 
 from mbot_lab.geometry import wrap_angle
-from mbot_lab.slam.scan_matcher import (MatcherParams, coarse_window, log_prior, needs_wider, olson_covariance,
-                                        prior_std, subsample, widened)
+from mbot_lab.slam.scan_matcher import (MatcherParams, log_prior, olson_covariance, prior_std, searched_window,
+                                        subsample)
 from mbot_lab.slam.sensor_model import ScoreField
 
 __all__ = ["ProposalParams", "Proposal", "improved_proposal", "predict", "cluster_labels",
@@ -238,12 +238,9 @@ def improved_proposal(parents: np.ndarray, step, local_endpoints: np.ndarray, ta
     np.add.at(centres, labels, predicted)
     centres /= members                                                             # (C, 3)
     window_centre = np.average(centres, axis=0, weights=members[:, 0])
-    window = coarse_window(table, points, window_centre, matcher)
-    posterior, best = _optima(window, centres, window_centre, (sigma_xy, sigma_theta))
-    wide = widened(matcher)
-    if wide is not None and any(needs_wider(window, int(b), points.shape[0], matcher) for b in best):
-        window = coarse_window(table, points, window_centre, wide)
-        posterior, best = _optima(window, centres, window_centre, (sigma_xy, sigma_theta))
+    window, posterior, best = searched_window(
+        table, points, window_centre, matcher,
+        lambda window: _optima(window, centres, window_centre, (sigma_xy, sigma_theta)))
     optima = np.array([window.pose(int(b)) for b in best]) + _sub_cell(posterior, best, window)
     fit = window.scores.reshape(-1)[best] / points.shape[0] >= params.min_score
     headings = window_centre[2] + window.dtheta

@@ -128,8 +128,8 @@ def moving_scan(scan: LidarScan, prev_pose, prev_utime: int, pose, *, angle_sign
         u = np.ones(ranges.shape[0])
     rows = delta[:, None] * u
     rows += pose0[:, None]
+    rows[2] = wrap_angle(rows[2])
     phi = rows[2]
-    np.subtract(np.pi, np.mod(np.subtract(np.pi, phi, out=phi), 2.0 * np.pi, out=phi), out=phi)
     if angle_sign == 1:
         phi += thetas
     elif angle_sign == -1:

@@ -42,6 +42,7 @@ action model and sensor model around it, so any student filter still plugs in.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
@@ -51,8 +52,8 @@ from mbot_lab.slam.sensor_model import ScoreField
 from mbot_lab.occupancy_grid import OccupancyGrid
 
 __all__ = ["CoarseWindow", "MatcherParams", "Match", "ScanMatcher", "ScanMatchingProposal", "coarse_window",
-           "log_prior", "match_scan", "matcher_table", "needs_wider", "olson_covariance", "prior_std", "subsample",
-           "widened"]
+           "log_prior", "match_scan", "matcher_table", "olson_covariance", "prior_std", "searched_window",
+           "subsample"]
 
 
 #: Endpoint reads per gather of the coarse search: its index array stays a few MB however wide
@@ -186,16 +187,25 @@ def coarse_window(field: ScoreField, points: np.ndarray, guess: np.ndarray,
     return CoarseWindow(guess, dtheta, sx * res, sy * res, scores)
 
 
-def widened(params: MatcherParams) -> MatcherParams | None:
-    """The parameters of the wider search (`MatcherParams`), None where there is none."""
-    if not (params.wide_linear_window or params.wide_angular_window):
-        return None
-    return replace(params, linear_window=params.wide_linear_window or params.linear_window,
-                   angular_window=params.wide_angular_window or params.angular_window,
-                   angular_step=params.wide_angular_step)
+def searched_window(field: ScoreField, points: np.ndarray, centre: np.ndarray, params: MatcherParams,
+                    optima: Callable[[CoarseWindow], tuple[np.ndarray, np.ndarray]]):
+    """(window, posterior, best) of the coarse search (step 1) around `centre`: `optima(window)`
+    gives the posterior over the window and the flat index of each optimum in it (an array, one
+    per guess); where any optimum may lie beyond the window (`_needs_wider`), the search runs again
+    over the wider window of the params (module docstring), if they have one."""
+    window = coarse_window(field, points, centre, params)
+    posterior, best = optima(window)
+    if params.wide_linear_window or params.wide_angular_window:
+        if any(_needs_wider(window, int(b), points.shape[0], params) for b in np.atleast_1d(best)):
+            wide = replace(params, linear_window=params.wide_linear_window or params.linear_window,
+                           angular_window=params.wide_angular_window or params.angular_window,
+                           angular_step=params.wide_angular_step)
+            window = coarse_window(field, points, centre, wide)
+            posterior, best = optima(window)
+    return window, posterior, best
 
 
-def needs_wider(window: CoarseWindow, flat_index: int, points: int, params: MatcherParams) -> bool:
+def _needs_wider(window: CoarseWindow, flat_index: int, points: int, params: MatcherParams) -> bool:
     """Whether the optimum at window cell `flat_index` may lie beyond the window: it lies on the
     outermost heading or translation, or its `points` endpoints fit badly (their mean table value
     below wide_below_score)."""
@@ -221,14 +231,11 @@ def match_scan(field: ScoreField, local_endpoints: np.ndarray, guess,
     points = subsample(np.asarray(local_endpoints, dtype=float).reshape(-1, 2), params.max_points)
     if field is None or points.shape[0] < params.min_points:
         return Match(guess.copy(), float("nan"), np.diag([1.0, 1.0, 1.0]), False)
-    window = coarse_window(field, points, guess, params)
-    scores = window.scores + log_prior(window.dx, window.dy, window.dtheta, prior)
-    best = int(np.argmax(scores))
-    wide = widened(params)
-    if wide is not None and needs_wider(window, best, points.shape[0], params):
-        window = coarse_window(field, points, guess, wide)
+    def optimum(window: CoarseWindow):
         scores = window.scores + log_prior(window.dx, window.dy, window.dtheta, prior)
-        best = int(np.argmax(scores))
+        return scores, int(np.argmax(scores))
+
+    window, _, best = searched_window(field, points, guess, params, optimum)
     coarse = window.pose(best)
     res = field.meters_per_cell
 
