@@ -22,7 +22,8 @@ def wrap_angle(theta):
 
 
 def relative_poses(poses, origin) -> np.ndarray:
-    """(N, 3) poses [x, y, θ] expressed in the frame of `origin` (3,): origin⁻¹ ⊕ pose.
+    """(N, 3) poses [x, y, θ] expressed in the frame of `origin` (3,): origin⁻¹ ⊕ pose; with
+    origins (N, 3), each pose in the frame of its own origin.
 
     The pose difference in the robot frame (what odometry moved between two samples, or a route
     seen from its start): rotate the world-frame offset by −θ_origin::
@@ -36,8 +37,12 @@ def relative_poses(poses, origin) -> np.ndarray:
     loop (exploration) amplifies a last bit into a different run.
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
-    x0, y0, t0 = (float(v) for v in origin)
-    c, s = math.cos(t0), math.sin(t0)
+    if np.ndim(origin) == 2:
+        x0, y0, t0 = np.asarray(origin, dtype=float).T
+        c, s = np.cos(t0), np.sin(t0)
+    else:
+        x0, y0, t0 = (float(v) for v in origin)
+        c, s = math.cos(t0), math.sin(t0)
     dx, dy = poses[:, 0] - x0, poses[:, 1] - y0
     return np.column_stack([c * dx + s * dy, -s * dx + c * dy, poses[:, 2] - t0])
 

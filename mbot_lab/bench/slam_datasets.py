@@ -4,11 +4,13 @@
 under --folder — (`mbot-lab import carmen`), replays it as `mbot-lab replay LOG --mode slam` does
 with no flags (the log's preset, its SLAM tuning, 1000 particles) for each seed (0–9 by default),
 and prints per dataset and seed: the position RMSE after the best SE(2) alignment and the
-relative pose error (1, 5, 10 m segments) of full SLAM and of dead reckoning (the odometry alone)
-against the logs' corrected poses, the filter's N_eff (mean and min over the scans) beside the
-log's own (its NEFF lines), the wall time and the real-time factor; then per dataset the median
-and the worst over the seeds. The map of the first seed is written as a PNG (free white, walls
-black, the estimate red) into --out.
+relative pose error (1, 5, 10 m segments) against the logs' corrected poses of full SLAM (the
+trajectory after the preset's pose graph, `SlamNode.poses`), of the filter's estimates as it
+published them (slam_online) and of dead reckoning (the odometry alone); what the graph did; the
+filter's N_eff (mean and min over the scans) beside the log's own (its NEFF lines); the wall
+time and the real-time factor (null for a log whose stamps are not a clock, `CarmenLog.timed`);
+then per dataset the median and the worst over the seeds. The map of the first seed is written
+as a PNG (free white, walls black, the estimate red) into --out.
 """
 
 from __future__ import annotations
@@ -51,7 +53,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_stack_options(parser, uses=USES)
 
 
-def _run_once(log: Path, seed: int, particles: int, registry) -> tuple[dict, object, np.ndarray]:
+def _run_once(log: Path, seed: int, particles: int, registry, timed: bool = True
+              ) -> tuple[dict, object, np.ndarray]:
     from mbot_lab.experiments.replay import effective_size_summary, effective_sizes_of, replay_through
     from mbot_lab.metrics import interpolate_trajectory, relative_pose_error, score_trajectory
     from mbot_lab.nodes.slam_node import SlamNode, tuned_config
@@ -66,8 +69,9 @@ def _run_once(log: Path, seed: int, particles: int, registry) -> tuple[dict, obj
     rows = {ch: np.array([(u, p.x, p.y, p.theta) for u, c, p in source.events if c == ch])
             for ch in (m.TRUE_POSE, m.ODOMETRY)}
     truth, estimate = rows[m.TRUE_POSE], node.poses
-    odometry = interpolate_trajectory(rows[m.ODOMETRY], estimate[:, 0])[0]
-    dead_reckoning = np.column_stack((estimate[:, 0], odometry))
+    # dead reckoning at the scans the odometry spans (a log may end on scans after its last line)
+    odometry, spanned = interpolate_trajectory(rows[m.ODOMETRY], estimate[:, 0])
+    dead_reckoning = np.column_stack((estimate[spanned, 0], odometry))
 
     def scored(trajectory):
         score = score_trajectory(trajectory, truth)
@@ -77,7 +81,8 @@ def _run_once(log: Path, seed: int, particles: int, registry) -> tuple[dict, obj
 
     effective_sizes = effective_sizes_of(node, source)
     result = {"seed": seed, "scans": node.scans, "wall_s": wall,
-              "realtime_factor": source.duration_s / wall, "slam": scored(estimate),
+              "realtime_factor": source.duration_s / wall if timed else None, "slam": scored(estimate),
+              "slam_online": scored(node.online_poses), "graph": node.closed.as_dict() if node.closed else None,
               "dead_reckoning": scored(dead_reckoning),
               "effective_size": effective_size_summary(effective_sizes[:, 1]),
               "log_effective_size": effective_size_summary(effective_sizes[:, 2])}
@@ -115,7 +120,9 @@ def carmen_logs(folder: str) -> dict[str, Path]:
 def summary(runs: list[dict]) -> dict:
     """The median and the worst over the seeds of a dataset's figures."""
     def of(values, worst):
-        values = np.asarray(values, dtype=float)
+        values = np.asarray([v for v in values if v is not None], dtype=float)
+        if values.size == 0:  # a log with no clock has no real-time factor
+            return {"median": None, "worst": None}
         return {"median": float(np.median(values)), "worst": float(worst(values))}
 
     def one_metre(run, kind):
@@ -124,6 +131,8 @@ def summary(runs: list[dict]) -> dict:
 
     return {"slam_aligned_rmse_m": of([r["slam"]["aligned_rmse_m"] for r in runs], np.max),
             "slam_relative_error_1m_m": of([one_metre(r, "slam") for r in runs], np.max),
+            "slam_online_aligned_rmse_m": of([r["slam_online"]["aligned_rmse_m"] for r in runs], np.max),
+            "slam_online_relative_error_1m_m": of([one_metre(r, "slam_online") for r in runs], np.max),
             "dead_reckoning_aligned_rmse_m": runs[0]["dead_reckoning"]["aligned_rmse_m"],
             "dead_reckoning_relative_error_1m_m": one_metre(runs[0], "dead_reckoning"),
             "effective_size_mean": of([r["effective_size"]["mean"] for r in runs], np.min),
@@ -166,7 +175,7 @@ def run(args: argparse.Namespace) -> int:
             runs = []
             png = out / f"{name.replace('/', '_')}.png"
             for seed in seeds:
-                result, grid, estimate = _run_once(log, seed, args.particles, registry)
+                result, grid, estimate = _run_once(log, seed, args.particles, registry, carmen.timed)
                 runs.append(result)
                 if seed == seeds[0]:
                     write_png(png, grid_to_rgb(grid, {(220, 0, 0): estimate[:, 1:3]}))

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     result = {"input": str(source), "output": str(out), "format": args.format, "events": events,
               "scans": len(log.scans), "odometry": len(log.odometry), "true_poses": len(log.truth),
               "beams": len(log.scans[0]), "max_range": log.max_range,
-              "duration_s": (log.scans[-1].utime - log.scans[0].utime) / 1e6,
+              "duration_s": log.duration_s, "timed": log.timed,
               "malformed_lines": len(malformed), "malformed": malformed,
               "retimed_stamps": log.retimed, "missing_stamps": log.missing}
     if args.json:
@@ -57,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"{out}: {result['scans']} scans of {result['beams']} beams, {result['odometry']} odometry "
           f"and {result['true_poses']} corrected poses over {result['duration_s']:.0f} s "
           f"({events} events)")
+    if not log.timed:
+        print("  its stamps are not a clock (written to too few digits: the scans span "
+              f"{log.duration_s * 1e3:.1f} ms), so the replay keeps the file's order and its timing "
+              "means nothing")
     if log.retimed or log.missing:
         print(f"  re-timed {log.retimed} stamp(s) that ran backwards in the file's order and "
               f"{log.missing} missing (0); the file's order is kept")

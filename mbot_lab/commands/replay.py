@@ -17,6 +17,10 @@ A damaged log replays what survives, with a warning for each damaged stretch and
 payloads that do not decode (`mbot_lab.logs.damage`; "log_damage" in the JSON). A log without
 ODOMETRY falls back to MBOT_ENCODERS with a warning; "odometry_source" in the JSON names the input.
 
+The building-scale preset (radish-sick, the CARMEN logs) closes a pose graph over the key frames
+at the end (`mbot_lab.slam.pose_graph`): the score, --export and the final map are of its
+trajectory; "online_rmse" scores the filter's own estimates, which SLAM_POSE and poses.csv carry.
+
 The W18 course logs (Scanse Sweep: thetas that run from 2π down to 0) select the `botlab-w18`
 robot preset unless --preset or --robot-config says otherwise.
 """
@@ -217,9 +221,14 @@ def run(args: argparse.Namespace) -> int:
             result["odometry_rmse"] = {"raw": base.raw.as_dict(), "aligned": base.aligned.as_dict()}
             result["odometry_relative_error"] = [e.as_dict() for e in relative_pose_error(
                 np.column_stack((estimate[:, 0], dead_reckoning)), truth, time_offset_s=base.time_offset_s)]
+        if node.closed is not None:  # the filter's own estimates, before the pose graph
+            online = score_trajectory(node.online_poses, truth)
+            result["online_rmse"] = {"raw": online.raw.as_dict(), "aligned": online.aligned.as_dict()}
     else:
         result["rmse"] = None
         result["rmse_reason"] = unscored
+    if node.closed is not None:
+        result["graph"] = node.closed.as_dict()
     if args.map_truth:
         result["map"] = compare_maps(node.grid, OccupancyGrid.read(args.map_truth)).as_dict()
     if node.filter is not None and node.filter.resets:
@@ -354,12 +363,20 @@ def _print_text(result: dict) -> None:
             print(f"  relative error over {e['distance']:g} m: translation {e['translation_rmse']:.4f} m "
                   f"({e['translation_percent']:.2f} %), rotation {e['rotation_rmse']:.4f} rad "
                   f"({e['pairs']} segments)")
+        if "online_rmse" in result:
+            r = result["online_rmse"]["aligned"]
+            print(f"  the filter's own estimates (before the pose graph) aligned: position {r['position']:.4f} m  "
+                  f"theta {r['theta']:.4f} rad")
         if "odometry_rmse" in result:
             for kind in ("raw", "aligned"):
                 r = result["odometry_rmse"][kind]
                 print(f"  odometry alone {kind:7s}: position {r['position']:.4f} m  theta {r['theta']:.4f} rad")
     elif result.get("rmse_reason"):
         print(f"  not scored: {result['rmse_reason']}")
+    if "graph" in result:
+        g = result["graph"]
+        print(f"  pose graph: {g['loops']} loops confirmed ({g['loops_left_out']} left out), "
+              f"{g['replaced_steps']} of the filter's steps replaced by the scan chain's")
     if "map" in result:
         s = result["map"]
         print(f"  map: occupied precision {s['precision']:.3f}, recall {s['recall']:.3f} (within one cell), "

@@ -52,6 +52,10 @@ DEFAULT_MAX_RANGE = 80.0  # [m] a SICK LMS's maximum; CARMEN writes no return as
 PRESET = "radish-sick"
 
 
+#: [s] per scan: scans closer together than this on average were not stamped by a clock.
+UNTIMED_S = 1e-3
+
+
 @dataclass
 class CarmenLog:
     """The messages of one CARMEN log, in file order, and what went wrong reading it.
@@ -80,6 +84,18 @@ class CarmenLog:
         return replace(self, scans=scans, truth=self.truth[:n],
                        odometry=[p for p in self.odometry if p.utime <= end],
                        neff={i: v for i, v in self.neff.items() if i < n})
+
+    @property
+    def duration_s(self) -> float:
+        """[s] from the first scan to the last."""
+        return (self.scans[-1].utime - self.scans[0].utime) / 1e6 if self.scans else 0.0
+
+    @property
+    def timed(self) -> bool:
+        """Whether the stamps are a clock: the scans span at least UNTIMED_S per scan. A file
+        whose stamps were written to too few digits (Belgioioso: 1.01893e+09 on every line)
+        keeps its order, re-timed a microsecond apart, and has no duration to speak of."""
+        return len(self.scans) < 2 or self.duration_s >= UNTIMED_S * len(self.scans)
 
     @property
     def field_of_view(self) -> float:

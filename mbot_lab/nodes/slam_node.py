@@ -23,7 +23,7 @@ Components come from the `ComponentSet` the node is handed (the stack hands its 
 the reference implementations).
 
 Beyond the course arena (building-scale logs, key-frame scans, long-range lidars: the CARMEN
-datasets) three things change, all chosen by the robot preset through `TUNING` (the course's
+datasets) four things change, all chosen by the robot preset through `TUNING` (the course's
 robots keep the report's settings):
 
 * ``proposal="scan_matching"`` — the odometry handed to the particle filter is first corrected by
@@ -42,7 +42,11 @@ robots keep the report's settings):
   (`OccupancyGrid.window`), coarsened ``field_cell_factor`` times (`OccupancyGrid.coarsened`), so
   its cost does not grow with the building;
 * the map grows (``grow_map``) to fit every scan (by default, only the robot's travel), and beams longer than the lidar's usable range
-  (no return included) clear free space up to it and add no hit (`LidarConfig.clear_range`).
+  (no return included) clear free space up to it and add no hit (`LidarConfig.clear_range`);
+* at flush, ``graph`` (`GraphParams`) closes a pose graph over the key frames
+  (`mbot_lab.slam.pose_graph`): the filter's trajectory with its snaps taken out, held by the
+  loops its scans confirm; `poses` is then that trajectory (`online_poses`: the filter's, as
+  published), and the map is rebuilt along it.
 """
 
 from __future__ import annotations
@@ -65,6 +69,7 @@ from mbot_lab.slam import action_model as reference_action_model
 from mbot_lab.slam import particle_filter as reference_particle_filter
 from mbot_lab.slam import sensor_model as reference_sensor_model
 from mbot_lab.slam.improved_proposal import ProposalParams, improved_proposal
+from mbot_lab.slam.pose_graph import ClosedGraph, GraphParams, close_loops
 from mbot_lab.slam.pose_buffer import PoseBuffer
 from mbot_lab.slam.scan_matcher import MatcherParams, ScanMatchingProposal, matcher_table
 
@@ -101,7 +106,8 @@ TUNING: dict[str, dict] = {
                                 "prior_xy": 0.05, "prior_xy_per_m": 0.05, "prior_theta": 0.08,
                                 "prior_theta_per_rad": 0.05, "wide_linear_window": 1.0,
                                 "wide_angular_window": math.pi},
-                    "sensor": {"model": "likelihood_field", "sigma": 0.1}},
+                    "sensor": {"model": "likelihood_field", "sigma": 0.1},
+                    "graph": {}},
 }
 
 
@@ -142,6 +148,8 @@ class SlamConfig:
         top_fraction: the share of the particles, by weight, in the pose estimate (the report's
             top 10 %; 1: the weighted mean of the whole cloud, which a cloud spread along a
             corridor by the improved proposal needs).
+        graph: the pose graph closed over the key frames at flush, ``slam`` mode (`GraphParams`;
+            None: none).
     """
 
     mode: str = "slam"
@@ -166,6 +174,7 @@ class SlamConfig:
     resample_threshold: float | None = None
     improved: ProposalParams | None = None
     top_fraction: float = 0.1
+    graph: GraphParams | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -199,7 +208,9 @@ def tuned_config(robot: RobotConfig, components: ComponentSet = REFERENCES, *,
         fields["action"] = components.load("slam.action_model").ActionParams(**tuning["action"])
     if "matcher" in tuning and fields.get("matcher") is None:
         fields["matcher"] = MatcherParams(**tuning["matcher"])
-    for key in ("action", "matcher"):
+    if "graph" in tuning and fields.get("graph") is None:
+        fields["graph"] = GraphParams(**tuning["graph"])
+    for key in ("action", "matcher", "graph"):
         tuning.pop(key, None)
     return SlamConfig(**{**tuning, **{k: v for k, v in fields.items() if v is not None}})
 
@@ -230,6 +241,8 @@ class SlamNode:
         pf = components.load("slam.particle_filter")
         if mode == "localization" and grid is None:
             raise ValueError("localization mode needs a map")
+        # a map the node started from empty is rebuilt along the closed graph; a given one is kept
+        self._rebuilds_map = grid is None
         if grid is None:
             grid = OccupancyGrid.empty(config.map_size_m, config.map_size_m, config.meters_per_cell)
         self.grid = grid
@@ -286,6 +299,11 @@ class SlamNode:
 
             self._field_keeper = IncrementalField(self.filter.sensor_params)
         self.trajectory: list[tuple[int, float, float, float]] = []
+        # the key frames the pose graph closes at flush: (scan, odometry, hit endpoints)
+        self._key_frames: list[tuple[m.LidarScan, np.ndarray, np.ndarray]] | None = \
+            [] if config.graph is not None and mode == "slam" else None
+        self._endpoints: np.ndarray | None = None
+        self.closed: ClosedGraph | None = None
         self.effective_sizes: list[float] = []  # the filter's N_eff after each processed scan
         self.scans = 0
         self.last_update_ms: float | None = None
@@ -328,9 +346,24 @@ class SlamNode:
         self._drain(final=False)
 
     def flush(self) -> None:
-        """Process every scan still waiting and publish the final map."""
+        """Process every scan still waiting, close the pose graph (``graph``) and publish the
+        final map."""
         self._drain(final=True)
+        if self._key_frames and (self.closed is None or len(self.closed.poses) < len(self._key_frames)):
+            self._close_loops()  # (once per scan processed since: a second flush finds it closed)
         self._publish(m.SLAM_MAP, self.grid.copy())
+
+    def _close_loops(self) -> None:
+        """The pose graph over the key frames (`close_loops`); the map rebuilt along its poses."""
+        scans, odometry, endpoints = zip(*self._key_frames)
+        self.closed = close_loops(self.online_poses[:, 1:], np.array(odometry), list(endpoints), self.config.graph)
+        if not self._rebuilds_map:
+            return
+        self.grid.cells[:] = 0
+        prev = None
+        for scan, odometry_at, pose in zip(scans, odometry, self.closed.poses):
+            self._update_map(scan, odometry_at, pose, prev)
+            prev = (scan.utime, odometry_at, pose)
 
     def _drain(self, final: bool) -> None:
         while self._pending:
@@ -350,9 +383,12 @@ class SlamNode:
         started = time.perf_counter()
         odometry = self._motion.at(scan.utime)
         if odometry is not None:
+            self._endpoints = None
             pose = self._estimate(scan, odometry)
             if self._maps:
-                self._update_map(scan, odometry, pose)
+                self._update_map(scan, odometry, pose, self._prev)
+            if self._key_frames is not None:
+                self._keep_key_frame(scan, odometry)
             self._prev = (scan.utime, np.asarray(odometry, dtype=float), np.asarray(pose, dtype=float))
             self.scans += 1
             self.trajectory.append((int(scan.utime), float(pose[0]), float(pose[1]), float(pose[2])))
@@ -362,6 +398,13 @@ class SlamNode:
                                             np.asarray(self.filter.weights, dtype=float)))
             self._publish_outputs(scan.utime, pose)
         self.last_update_ms = (time.perf_counter() - started) * 1e3
+
+    def _keep_key_frame(self, scan: m.LidarScan, odometry) -> None:
+        endpoints = self._endpoints
+        if endpoints is None:  # the first scan: its beams as the map took them
+            beams = self.timing.first_beams(scan, self._motion, odometry, odometry)
+            endpoints = to_local(beams, odometry)[1][beams.hit]
+        self._key_frames.append((scan, np.asarray(odometry, dtype=float), endpoints.astype(np.float32)))
 
     def _pose_from_channel(self, scan, odometry) -> np.ndarray:
         return odometry   # mapping: the pose channel's pose at the scan
@@ -377,9 +420,10 @@ class SlamNode:
         prev_utime, prev_odometry, prev_pose = self._prev
         beams = self.timing.beams(scan, prev_utime, prev_odometry, odometry)
         endpoints = to_local(beams, odometry)[1]
+        self._endpoints = endpoints[beams.hit]  # a beam that hit nothing says nothing about walls
         if self._proposal is None:
             return np.array(self.filter.update(prev_odometry, odometry, endpoints, self._score_field()))
-        endpoints = endpoints[beams.hit]  # a beam that hit nothing says nothing about walls
+        endpoints = self._endpoints
         moved = Pose2D.from_array(odometry).relative_to(Pose2D.from_array(prev_odometry))
         guess = Pose2D.from_array(prev_pose).compose(moved)
         field, table = self._fields_near(guess)
@@ -401,11 +445,13 @@ class SlamNode:
                                      log_likelihood, rng, self._proposal.params, self._improved)
         return draw
 
-    def _update_map(self, scan, odometry, pose) -> None:
-        if self._prev is None:
+    def _update_map(self, scan, odometry, pose, prev) -> None:
+        """The map with `scan` at `pose`, moving from the previous scan's (utime, odometry, pose)
+        `prev` (None: the first scan)."""
+        if prev is None:
             beams = self.timing.first_beams(scan, self._motion, odometry, pose)
         else:
-            beams = self.timing.beams(scan, self._prev[0], self._prev[2], pose)
+            beams = self.timing.beams(scan, prev[0], prev[2], pose)
         if self.config.grow_map != "off" and len(beams):
             reach = beams.origins[:, :2]
             if self.config.grow_map == "scans":
@@ -448,6 +494,15 @@ class SlamNode:
         return field, matcher_table(local, matcher)
 
     @property
-    def poses(self) -> np.ndarray:
-        """(K, 4) [utime, x, y, θ] of every processed scan."""
+    def online_poses(self) -> np.ndarray:
+        """(K, 4) [utime, x, y, θ] of every processed scan, as published."""
         return np.array(self.trajectory, dtype=float).reshape(-1, 4)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(K, 4) [utime, x, y, θ] of every processed scan: the closed graph's after flush
+        (``graph``), else as published."""
+        online = self.online_poses
+        if self.closed is None:
+            return online
+        return np.column_stack((online[:, 0], self.closed.poses))

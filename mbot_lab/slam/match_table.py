@@ -24,14 +24,15 @@ __all__ = ["likelihood_table", "bilinear"]
 
 
 def likelihood_table(grid: OccupancyGrid, sigma: float, max_distance: float,
-                     params: SensorParams = SensorParams()) -> ScoreField:
+                     params: SensorParams = SensorParams(), thick: bool = True) -> ScoreField:
     """The table L of `grid` (module docstring) with this σ and d_max [m]; `params` gives z_hit,
-    z_rand and the occupied threshold."""
+    z_rand and the occupied threshold. thick=False: the obstacles are scan endpoints, one cell
+    each, with no inside to measure a depth in (d = 0 on them; half the work)."""
     occupied = grid.cells > params.occupied_threshold
     distance = np.full(occupied.shape, float(max_distance))
     if occupied.any():
         outside = distance_transform_edt(~occupied)
-        depth = distance_transform_edt(occupied) - 1.0
+        depth = distance_transform_edt(occupied) - 1.0 if thick else 0.0
         distance = np.minimum(np.where(occupied, depth, outside) * grid.meters_per_cell, max_distance)
 
     def score(d):

@@ -164,3 +164,36 @@ def test_intel_scans_keep_the_files_order_of_odometry(tmp_path, capsys):
     assert [p.utime for p in log.truth] == scans.tolist()
     assert main(["import", "carmen", str(DATASETS["intel"]), str(tmp_path / "intel.log")]) == 0
     assert "re-timed" in capsys.readouterr().out
+
+
+def _coarse_stamped(tmp_path, scans=30):
+    """A CARMEN log whose stamps were written to 6 significant digits (as Belgioioso's are)."""
+    text = ""
+    for k in range(scans):
+        pose = (0.1 * k, 0.0, 0.0)
+        text += _odom(pose, "1.01893e+09") + _flaser([2.0 + 0.01 * (i % 7) for i in range(181)], pose,
+                                                      "1.01893e+09")
+    path = tmp_path / "coarse.log"
+    path.write_text(text)
+    return path
+
+
+def test_stamps_that_are_not_a_clock_are_said_so(tmp_path, capsys):
+    log = read_carmen(_coarse_stamped(tmp_path))
+    assert not log.timed and log.duration_s < 1e-3 * len(log.scans)
+    assert read_carmen(DATASETS["freiburg-101"]).timed
+    assert main(["import", "carmen", str(tmp_path / "coarse.log"), str(tmp_path / "coarse.lcm")]) == 0
+    assert "its stamps are not a clock" in capsys.readouterr().out
+
+
+def test_the_bench_gives_an_untimed_log_no_real_time_factor(tmp_path, capsys):
+    import json
+
+    _coarse_stamped(tmp_path, scans=8)
+    assert main(["bench", "slam-datasets", "--folder", str(tmp_path), "--seeds", "0", "--particles", "50",
+                 "--out", str(tmp_path / "maps")]) == 0
+    report = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
+    dataset = report["datasets"]["coarse"]
+    assert dataset["runs"][0]["realtime_factor"] is None
+    assert dataset["summary"]["realtime_factor"] == {"median": None, "worst": None}
+    assert dataset["summary"]["slam_aligned_rmse_m"]["median"] is not None

@@ -49,6 +49,10 @@ def test_replay_with_no_flags_holds_the_building(freiburg_start, tmp_path, capsy
     assert all(float(row.split(",")[2]) > 0 for row in rows)
     assert 1 <= result["effective_size"]["min"] <= result["effective_size"]["mean"] <= 300
     assert result["log_effective_size"]["mean"] > 0
+    # the building preset closes a pose graph at the end: the score is of its trajectory, and
+    # the filter's own estimates are scored beside it
+    assert result["graph"]["loops"] >= 1 and result["graph"]["replaced_steps"] >= 0
+    assert result["online_rmse"]["aligned"]["position"] < 0.12
 
 
 def test_an_unknown_export_format_is_one_sentence_before_the_run(freiburg_start, capsys):
@@ -79,6 +83,8 @@ def test_the_course_robots_keep_the_reports_settings_and_the_datasets_get_theirs
     assert radish.matcher.wide_angular_window == pytest.approx(math.pi)
     assert MatcherParams().wide_angular_window is None and MatcherParams().wide_linear_window is None
     assert tuned_config(preset("radish-sick"), sensor_model="endpoint").sensor.model == "endpoint"
+    # the pose graph at flush is the building preset's alone
+    assert radish.graph is not None and course.graph is None
     with pytest.raises(ValueError, match="unknown proposal"):
         SlamConfig(proposal="magic")
     with pytest.raises(ValueError, match="resampling threshold"):
