@@ -229,7 +229,7 @@ def chain_poses(odometry: np.ndarray, estimates: np.ndarray, scans: list[np.ndar
 
 
 def find_loops(poses: np.ndarray, scans: list[np.ndarray], params: GraphParams = GraphParams()) -> Edges:
-    """The loop edges (j, k) of the module docstring, before vetting, at `poses` (K, 3)."""
+    """The loop matches (j, k) of the module docstring at `poses` (K, 3), agreeing or not."""
     found: list[tuple[int, int, np.ndarray]] = []
     for k in range(params.loop_gap, poses.shape[0], params.loop_every):
         old = poses[: k - params.loop_gap + 1, :2]

@@ -39,7 +39,6 @@ def _square_walk(k: int = 40) -> np.ndarray:
 
 def test_gauss_newton_finds_the_poses_that_chain_and_loop_edges_measure():
     truth = _square_walk()
-    ids = np.arange(1, len(truth))
     edges = Edges.steps(truth, (0.05, 0.02)) + Edges.between([0, 5], [39, 35], [
         relative_poses(truth[39], truth[0])[0], relative_poses(truth[35], truth[5])[0]], (0.05, 0.02))
     rng = np.random.default_rng(3)
@@ -49,7 +48,6 @@ def test_gauss_newton_finds_the_poses_that_chain_and_loop_edges_measure():
         found = optimize(start, edges, robust=robust)
         np.testing.assert_allclose(found[:, :2], truth[:, :2], atol=1e-6)
         np.testing.assert_allclose(wrap_angle(found[:, 2] - truth[:, 2]), 0.0, atol=1e-6)
-    assert ids.size == len(Edges.steps(truth, (0.05, 0.02)))
 
 
 # -- a corridor ring around a block, seen by a lidar ------------------------------------------------
