@@ -41,6 +41,7 @@ from mbot_lab.config import load_robot_config
 from mbot_lab.experiments.replay import effective_size_summary, effective_sizes_of
 from mbot_lab.errors import MbotLabError
 from mbot_lab.geometry import relative_poses
+from mbot_lab.logs.carmen import clocked
 from mbot_lab.metrics import compare_maps, relative_pose_error, score_trajectory
 from mbot_lab.ranges import Range
 from mbot_lab.occupancy_grid import OccupancyGrid
@@ -196,10 +197,13 @@ def run(args: argparse.Namespace) -> int:
             outputs.close(node.grid)  # whatever happened, keep what was computed
     wall = time.perf_counter() - started
     estimate = node.poses
+    # a log whose stamps are not a clock (a CARMEN file written to too few digits) has no factor
+    scans = sum(1 for _, channel, _ in source.events if channel == m.LIDAR)
+    factor = (source.duration_s / wall if wall > 0 else float("inf")) if clocked(source.duration_s, scans) else None
     result: dict = {"log": str(args.log), "mode": args.mode, "preset": robot.name,
                     "particles": args.particles if args.mode != "mapping" else 0, "seed": args.seed,
                     "scans": node.scans, "wall_s": wall,
-                    "realtime_factor": source.duration_s / wall if wall > 0 else float("inf"),
+                    "realtime_factor": factor,
                     "truth": args.truth, "odometry_source": odometry_source,
                     "log_damage": source.damage.as_dict() if source.damage else None,
                     "warnings": notes, "components": components(args, registry)}
@@ -350,9 +354,13 @@ def _from_start(start, odometry: np.ndarray) -> np.ndarray:
                             np.arctan2(np.sin(local[:, 2] + start[2]), np.cos(local[:, 2] + start[2]))))
 
 
+def _times(realtime_factor: float | None) -> str:
+    return "its stamps are not a clock" if realtime_factor is None else f"{realtime_factor:.1f}x real time"
+
+
 def _print_text(result: dict) -> None:
     print(f"{result['log']}: mode {result['mode']}, {result['scans']} scans, preset {result['preset']}, "
-          f"{result['wall_s']:.2f} s ({result['realtime_factor']:.1f}x real time)")
+          f"{result['wall_s']:.2f} s ({_times(result['realtime_factor'])})")
     if result.get("rmse"):
         for kind in ("raw", "aligned"):
             r = result["rmse"][kind]

@@ -56,6 +56,12 @@ PRESET = "radish-sick"
 UNTIMED_S = 1e-3
 
 
+def clocked(duration_s: float, scans: int) -> bool:
+    """Whether `scans` scans over `duration_s` [s] were stamped by a clock (UNTIMED_S a scan, at
+    least); a log of one scan has nothing to say against it."""
+    return scans < 2 or duration_s >= UNTIMED_S * scans
+
+
 @dataclass
 class CarmenLog:
     """The messages of one CARMEN log, in file order, and what went wrong reading it.
@@ -95,7 +101,7 @@ class CarmenLog:
         """Whether the stamps are a clock: the scans span at least UNTIMED_S per scan. A file
         whose stamps were written to too few digits (Belgioioso: 1.01893e+09 on every line)
         keeps its order, re-timed a microsecond apart, and has no duration to speak of."""
-        return len(self.scans) < 2 or self.duration_s >= UNTIMED_S * len(self.scans)
+        return clocked(self.duration_s, len(self.scans))
 
     @property
     def field_of_view(self) -> float:

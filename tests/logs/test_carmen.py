@@ -197,3 +197,15 @@ def test_the_bench_gives_an_untimed_log_no_real_time_factor(tmp_path, capsys):
     assert dataset["runs"][0]["realtime_factor"] is None
     assert dataset["summary"]["realtime_factor"] == {"median": None, "worst": None}
     assert dataset["summary"]["slam_aligned_rmse_m"]["median"] is not None
+
+
+def test_a_replay_of_an_untimed_log_says_so_instead_of_a_real_time_factor(tmp_path, capsys):
+    import json
+
+    _coarse_stamped(tmp_path, scans=8)
+    assert main(["import", "carmen", str(tmp_path / "coarse.log"), str(tmp_path / "coarse.lcm")]) == 0
+    capsys.readouterr()
+    assert main(["replay", str(tmp_path / "coarse.lcm"), "--particles", "50", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["realtime_factor"] is None
+    assert main(["replay", str(tmp_path / "coarse.lcm"), "--particles", "50"]) == 0
+    assert "its stamps are not a clock" in capsys.readouterr().out
