@@ -82,7 +82,8 @@ def _run_once(log: Path, seed: int, particles: int, registry, timed: bool = True
     effective_sizes = effective_sizes_of(node, source)
     result = {"seed": seed, "scans": node.scans, "wall_s": wall,
               "realtime_factor": source.duration_s / wall if timed else None, "slam": scored(estimate),
-              "slam_online": scored(node.online_poses), "graph": node.closed.as_dict() if node.closed else None,
+              "slam_online": scored(node.online_poses),
+              "graph": node.closed.as_dict() if node.closed else None,
               "dead_reckoning": scored(dead_reckoning),
               "effective_size": effective_size_summary(effective_sizes[:, 1]),
               "log_effective_size": effective_size_summary(effective_sizes[:, 2])}

@@ -184,12 +184,12 @@ def run(args: argparse.Namespace) -> int:
     outputs = _Outputs(Path(args.out), bus) if args.out else None
     node.attach(bus)
     source.attach(bus)
+    scans = sum(1 for _, channel, _ in source.events if channel == m.LIDAR)
     started = time.perf_counter()
     try:
         source.run()
         node.flush()
     except MbotLabError as exc:
-        scans = sum(1 for _, channel, _ in source.events if channel == m.LIDAR)
         kept = f"; {outputs.kept(node.scans)}" if outputs is not None else ""
         raise MbotLabError(f"stopped at scan {node.scans + 1} of {scans}: {exc}{kept}") from None
     finally:
@@ -198,8 +198,9 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - started
     estimate = node.poses
     # a log whose stamps are not a clock (a CARMEN file written to too few digits) has no factor
-    scans = sum(1 for _, channel, _ in source.events if channel == m.LIDAR)
-    factor = (source.duration_s / wall if wall > 0 else float("inf")) if clocked(source.duration_s, scans) else None
+    factor = None
+    if clocked(source.duration_s, scans):
+        factor = source.duration_s / wall if wall > 0 else float("inf")
     result: dict = {"log": str(args.log), "mode": args.mode, "preset": robot.name,
                     "particles": args.particles if args.mode != "mapping" else 0, "seed": args.seed,
                     "scans": node.scans, "wall_s": wall,

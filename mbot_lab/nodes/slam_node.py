@@ -356,7 +356,8 @@ class SlamNode:
     def _close_loops(self) -> None:
         """The pose graph over the key frames (`close_loops`); the map rebuilt along its poses."""
         scans, odometry, endpoints = zip(*self._key_frames)
-        self.closed = close_loops(self.online_poses[:, 1:], np.array(odometry), list(endpoints), self.config.graph)
+        self.closed = close_loops(self.online_poses[:, 1:], np.array(odometry), list(endpoints),
+                                  self.config.graph)
         if not self._rebuilds_map:
             return
         self.grid.cells[:] = 0

@@ -118,7 +118,8 @@ class Edges:
         return cls.between(ids - 1, ids, relative_poses(poses[1:], poses[:-1]), sigma)
 
     def __add__(self, other: "Edges") -> "Edges":
-        return Edges(*(np.concatenate((getattr(self, f), getattr(other, f))) for f in ("i", "j", "z", "sigma")))
+        return Edges(*(np.concatenate((getattr(self, f), getattr(other, f)))
+                       for f in ("i", "j", "z", "sigma")))
 
     def where(self, keep: np.ndarray) -> "Edges":
         return Edges(self.i[keep], self.j[keep], self.z[keep], self.sigma[keep])
@@ -205,26 +206,26 @@ def chain_poses(odometry: np.ndarray, estimates: np.ndarray, scans: list[np.ndar
     F, from F_{k−1} moved by the filter's step (`estimates`) and, unless the two guesses lie
     within same_guess, by the odometry's, each under its motion prior (`prior_std`), the match of
     the higher posterior kept (a max-mixture)."""
-    moves = (relative_poses(estimates[1:], estimates[:-1]), relative_poses(odometry[1:], odometry[:-1]))
+    filter_steps = relative_poses(estimates[1:], estimates[:-1])
+    odometry_steps = relative_poses(odometry[1:], odometry[:-1])
+    apart = odometry_steps - filter_steps
+    apart[:, 2] = wrap_angle(apart[:, 2])
+    same = _within(apart, params.same_guess)  # the odometry's guess is the filter's, near enough
     chained = np.zeros((len(scans), 3))
     chained[0] = estimates[0]
     for k in range(1, len(scans)):
-        table, tried = None, []
-        for move in moves:
-            guess = Pose2D.from_array(chained[k - 1]).compose(Pose2D.from_array(move[k - 1])).as_array()
-            apart = guess - tried[0][2] if tried else None
-            if tried and _within(np.r_[apart[:2], wrap_angle(apart[2])][None], params.same_guess)[0]:
-                continue  # the odometry's guess is the filter's, near enough: the same match
+        steps = filter_steps[k - 1:k] if same[k - 1] else (filter_steps[k - 1], odometry_steps[k - 1])
+        table, best = None, None
+        for step in steps:
+            guess = Pose2D.from_array(chained[k - 1]).compose(Pose2D.from_array(step)).as_array()
             if table is None:
                 table = scans_table(chained, scans, range(max(0, k - params.chain_scans), k), guess, params,
                                     params.chain)
-            prior = prior_std(params.chain, move[k - 1])
-            match = match_scan(table, scans[k], guess, params.chain, prior)
-            d = match.pose - guess
-            posterior = match.score * min(len(scans[k]), params.chain.max_points) - 0.5 * (
-                (d[0] ** 2 + d[1] ** 2) / prior[0] ** 2 + wrap_angle(d[2]) ** 2 / prior[1] ** 2)
-            tried.append((posterior if match.matched else -np.inf, match.pose, guess))
-        chained[k] = tried[int(np.argmax([t[0] for t in tried]))][1]
+            match = match_scan(table, scans[k], guess, params.chain, prior_std(params.chain, step))
+            # the better posterior; a match beats no match (whose posterior is NaN)
+            if best is None or (match.matched and not match.posterior <= best.posterior):
+                best = match
+        chained[k] = best.pose
     return chained
 
 
@@ -237,7 +238,8 @@ def find_loops(poses: np.ndarray, scans: list[np.ndarray], params: GraphParams =
         # one old node per pass through the place: the nearest of each run of nearby nodes
         for run in np.split(near, np.flatnonzero(np.diff(near) > params.loop_scans) + 1) if near.size else ():
             j = int(run[np.argmin(np.hypot(*(poses[run, :2] - poses[k, :2]).T))])
-            nodes = range(max(0, j - params.loop_scans), min(k - params.loop_gap + 1, j + params.loop_scans + 1))
+            nodes = range(max(0, j - params.loop_scans),
+                          min(k - params.loop_gap + 1, j + params.loop_scans + 1))
             table = scans_table(poses, scans, nodes, poses[k], params, params.loop)
             match = match_scan(table, scans[k], poses[k], params.loop)
             sharp = np.sqrt(max(match.covariance[0, 0], match.covariance[1, 1])) <= params.max_std

@@ -96,12 +96,15 @@ class MatcherParams:
 @dataclass(frozen=True)
 class Match:
     """pose (3,) best pose; score: mean per-endpoint table value there; covariance (3, 3);
-    matched: False when the scan had too few endpoints (pose = the guess)."""
+    matched: False when the scan had too few endpoints (pose = the guess); posterior: S' there
+    (the endpoints' sum and the log motion prior: matches of one scan from two guesses compare
+    by it)."""
 
     pose: np.ndarray
     score: float
     covariance: np.ndarray
     matched: bool
+    posterior: float = float("nan")
 
 
 def prior_std(params: MatcherParams, step) -> tuple[float, float] | None:
@@ -255,7 +258,7 @@ def match_scan(field: ScoreField, local_endpoints: np.ndarray, guess,
     a, t = np.unravel_index(int(np.argmax(posterior)), posterior.shape)
     best = np.array([coarse[0] + dx[t], coarse[1] + dy[t], wrap_angle(fine_headings[a])])
     covariance = olson_covariance(posterior, fine_headings, coarse[0] + dx, coarse[1] + dy, best)
-    return Match(best, float(fine[a, t] / points.shape[0]), covariance, True)
+    return Match(best, float(fine[a, t] / points.shape[0]), covariance, True, float(posterior[a, t]))
 
 
 def _cells(points: np.ndarray, xy: np.ndarray, headings: np.ndarray,
